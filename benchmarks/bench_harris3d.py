@@ -12,15 +12,13 @@ costs when the machine's cores are shared with other jobs).
 
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 python benchmarks/bench_harris3d.py [--subset N] [--repeat R]
 
-The adaptive rings grow by the numba kernel when numba is installed (its compile or cache load is
-timed separately, before the runs), or by scipy sparse products with ``--ring-backend scipy``.
+H1's adaptive rings and moments come from the numba kernel when numba is installed (its compile
+or cache load is timed separately, before the runs), or from the scipy fallback with
+``--backend scipy``.
 
-``--stages`` instead times H1's stages on the shape (median of ``--repeat`` runs each) and
-compares three ways of summing the neighbourhood moments, against the direct per-entry sums:
-the cell-centred sparse products the detector uses (``kernels.adaptive_moments``), the direct
-sums themselves (the previous implementation), and one sparse product of the 0/1 neighbourhood
-matrix with the monomials about the shape's centroid followed by the binomial shift (whose
-cancellation the cells avoid); with the peak memory each allocates (tracemalloc, separate runs).
+``--stages`` instead times H1's stages on the shape (CPU, median of ``--repeat`` runs each): a
+fresh context's edges and adjacency, the adaptive rings and moments by both backends (with the
+peak memory each allocates, tracemalloc, separate runs) and how far apart they are, and the fits.
 
 ``--repeatability POSE`` instead prints a quick sanity check of H1-3 (not the benchmark's
 protocol): the symmetric repeatability (geodesic ball R = 5, identity correspondence) between the
@@ -102,20 +100,6 @@ def repeatability(null, other, settings, radius=5.0) -> dict[str, float]:
     return result
 
 
-def shape_centred_moments(matrix, vertices: np.ndarray, radius: np.ndarray) -> kernels.NeighbourhoodMoments:
-    """The moments by ONE sparse product ``N @ P`` (``N`` the 0/1 neighbourhood matrix, ``P`` the
-    monomials about the shape's centroid) and the binomial shift to each vertex: simple, but the
-    shift cancels digits. (The radii are taken as given.)"""
-    centred = vertices - vertices.mean(axis=0)
-    sums = kernels.shift_moments(matrix @ kernels.monomial_matrix(centred), centred)
-    return kernels.NeighbourhoodMoments(sums[:, 0], sums[:, 1:], radius)
-
-
-def direct_moments(adjacency, vertices, delta, max_k) -> kernels.NeighbourhoodMoments:
-    """The moments summed from every offset ``x' - x`` (the previous implementation)."""
-    return kernels.accumulate_moments(kernels.adaptive_levels(adjacency, vertices, delta, max_k), vertices.shape[0])
-
-
 def peak_megabytes(work: Callable[[], Any]) -> float:
     tracemalloc.start()
     work()
@@ -125,61 +109,45 @@ def peak_megabytes(work: Callable[[], Any]) -> float:
 
 
 def stages(mesh, detector, repeat: int) -> None:
-    """Time H1's stages and compare the ways of summing its neighbourhood moments."""
-    ctx = ShapeContext(mesh)
-    adjacency, vertices = ctx.adjacency, mesh.vertices
-    delta, max_k = detector.delta * ctx.bbox_diagonal, detector.max_rings
-
+    """Time H1's stages on a cold context and compare the two moment backends."""
     def median_cpu(work: Callable[[], Any]) -> tuple[Any, float]:
         runs = [timed(work) for _ in range(repeat)]
         return runs[-1][0], statistics.median(cpu for _, _, cpu in runs)
 
-    (fast, rho), t_fast = median_cpu(lambda: kernels.adaptive_moments(adjacency, vertices, delta, max_k))
-    step = (adjacency != 0).astype(bool).tocsr()
-    order = np.argsort(kernels.spatial_cells(vertices, kernels.CELL_SIZE * delta)[0], kind="stable")
-    blocks = [order[lo : lo + kernels.BLOCK_ROWS] for lo in range(0, order.size, kernels.BLOCK_ROWS)]
-    _, t_growth = median_cpu(lambda: [list(kernels.ring_growth(step, vertices, rows, delta, max_k)) for rows in blocks])
-    direct, t_direct = median_cpu(lambda: direct_moments(adjacency, vertices, delta, max_k))
-    matrix = kernels.adaptive_rings(adjacency, vertices, delta, max_k)[0].as_matrix().astype(np.float64)
-    shape_centred, t_shape = median_cpu(lambda: shape_centred_moments(matrix, vertices, direct.radius))
-    _, t_fit = median_cpu(lambda: kernels.fit_quadrics(fast))
+    _, t_adjacency = median_cpu(lambda: ShapeContext(mesh).adjacency)
+    ctx = ShapeContext(mesh)
+    adjacency, vertices = ctx.adjacency, mesh.vertices
+    delta, max_k = detector.delta * ctx.bbox_diagonal, detector.max_rings
+    grown, t_fast = median_cpu(lambda: kernels.grow_neighbourhoods(adjacency, vertices, delta, max_k, "numba"))
+    fallback, t_slow = median_cpu(lambda: kernels.grow_neighbourhoods(adjacency, vertices, delta, max_k, "scipy"))
+    fast, rho, slow, rho_slow = grown.moments, grown.rho, fallback.moments, fallback.rho
+    fits, t_fit = median_cpu(lambda: kernels.fit_quadrics(fast))
     sigma = delta / np.maximum(rho, 1)
 
     def response(moments):
         a, b, c = kernels.structure_tensor(kernels.fit_quadrics(moments).coefficients, sigma)
-        return kernels.harris_response(a, b, c, detector.harris_k)
+        values = kernels.harris_response(a, b, c, detector.harris_k)
+        return np.where(moments.count >= kernels.MIN_POINTS, values, -np.inf)
 
-    reference = response(direct)
-    scale = np.abs(reference).max()
+    reference = response(slow)
+    scale = np.abs(reference[np.isfinite(reference)]).max()
     degrees = np.array([sum(e) for e in kernels._MONOMIALS])
-    moment_scale = direct.count[:, None] * direct.radius[:, None] ** degrees
-    print(f"{mesh.name}: {mesh.n_vertices} vertices, {int(direct.count.sum())} neighbourhood entries "
+    moment_scale = slow.count[:, None] * slow.radius[:, None] ** degrees
+    print(f"{mesh.name}: {mesh.n_vertices} vertices, {int(slow.count.sum())} neighbourhood entries "
           f"(delta {detector.delta} of the diagonal); CPU seconds, median of {repeat}")
-    for label, moments, seconds, memory in (
-        ("cell-centred products (used)", fast, t_fast,
-         peak_megabytes(lambda: kernels.adaptive_moments(adjacency, vertices, delta, max_k))),
-        ("direct per-entry sums (before)", direct, t_direct,
-         peak_megabytes(lambda: direct_moments(adjacency, vertices, delta, max_k))),
-        ("one shape-centred product", shape_centred, t_shape,
-         peak_megabytes(lambda: shape_centred_moments(matrix, vertices, direct.radius))),
-    ):
-        moment_error = (np.abs(moments.sums - direct.sums) / moment_scale).max()
-        response_error = np.abs(response(moments) - reference).max() / scale
-        print(f"  moments, {label}: {seconds:.2f} s, peak {memory:.0f} MB; largest error against the direct "
-              f"sums: moments {moment_error:.1e} (of count r^degree), responses {response_error:.1e} (of the largest)")
-    print("  (the shape-centred product's time and memory exclude building its neighbourhood matrix, "
-          f"{matrix.data.nbytes + matrix.indices.nbytes + matrix.indptr.nbytes >> 20} MB)")
-    print(f"  of which growing the rings alone, in the same blocks: {t_growth:.2f} s")
-    count = max(1, int(detector.fraction * mesh.n_vertices))
-
-    def points(values):
-        values = np.where(np.asarray(direct.count) >= kernels.MIN_POINTS, values, -np.inf)
-        candidates = np.flatnonzero(kernels.local_maxima(values, adjacency.indptr, adjacency.indices))
-        return np.sort(kernels.select_strongest(values, candidates, count))
-
-    print(f"  H1's {count} points from the cell-centred moments equal those from the direct sums: "
-          f"{np.array_equal(points(response(fast)), points(reference))}")
-    print(f"  PCA frames and quadric fits: {t_fit:.2f} s")
+    print(f"  edges and adjacency of a fresh context: {t_adjacency:.2f} s")
+    for label, seconds, backend in (("compiled breadth-first pass (numba, used)", t_fast, "numba"),
+                                    ("sparse-product rings, entry sums (scipy fallback)", t_slow, "scipy")):
+        memory = peak_megabytes(lambda backend=backend: kernels.grow_neighbourhoods(adjacency, vertices, delta, max_k,
+                                                                                   backend))
+        print(f"  adaptive rings and moments, {label}: {seconds:.2f} s, peak {memory:.0f} MB allocated")
+    moment_error = (np.abs(fast.sums - slow.sums) / np.where(moment_scale > 0, moment_scale, 1)).max()
+    same = np.array_equal(rho, rho_slow) and np.array_equal(fast.count, slow.count)
+    finite = np.isfinite(reference)
+    response_error = np.abs(response(fast)[finite] - reference[finite]).max() / scale
+    print(f"  the backends: same rho and counts {same}; moments differ by {moment_error:.1e} of count r^degree, "
+          f"responses by {response_error:.1e} of the largest")
+    print(f"  PCA frames and quadric fits: {t_fit:.2f} s ({int(fits.valid.sum())} vertices with a fit)")
 
 
 def main() -> None:
@@ -192,20 +160,20 @@ def main() -> None:
     parser.add_argument("--repeatability", metavar="POSE", default=None, help="run the repeatability check instead")
     parser.add_argument("--noise", type=float, default=0.2, help="noise std (mesh units) of the repeatability check")
     parser.add_argument("--stages", action="store_true", help="time H1's stages and the ways of summing its moments")
-    parser.add_argument("--ring-backend", choices=("auto", "scipy"), default="auto",
-                        help="scipy: grow the adaptive rings by sparse products even when numba is installed")
+    parser.add_argument("--backend", choices=("auto", "scipy"), default="auto",
+                        help="scipy: H1's adaptive moments by the sparse-product fallback even when numba is installed")
     args = parser.parse_args()
-    if args.ring_backend == "scipy":
-        kernels._numba_growth = lambda: None
-    # numba compiles (or loads from its disk cache) the ring growth on first use: outside the timings
+    if args.backend == "scipy":
+        kernels._compiled_kernels = lambda: None
+    # numba compiles (or loads from its disk cache) the kernel on first use: outside the timings
     start = time.perf_counter()
-    compiled = kernels._numba_growth()
-    if compiled is not None:  # an edge, with the index types of a mesh's adjacency
-        edge = kernels._step_matrix(sp.csr_matrix(np.array([[0, 1], [1, 0]])))
-        list(kernels.ring_growth(edge, np.eye(2, 3), np.array([0]), 0.5, 1, backend="numba"))
-    print(f"ring growth: {'numba' if compiled is not None else 'scipy'}"
-          + (f", compile or cache load {time.perf_counter() - start:.2f} s wall (excluded from the timings)"
-             if compiled is not None else ""))
+    if kernels._compiled_kernels() is not None:  # an edge, with the index types of a mesh's adjacency
+        edge = sp.csr_matrix(np.array([[0, 1], [1, 0]]))
+        kernels.grow_neighbourhoods(edge, np.eye(2, 3), 0.5, 1)
+        print(f"adaptive moments: numba, compile or cache load {time.perf_counter() - start:.2f} s wall "
+              "(excluded from the timings)")
+    else:
+        print("adaptive moments: scipy fallback")
 
     if args.repeatability:
         null = read_mesh(tosca_dir() / f"{args.shape}.off")

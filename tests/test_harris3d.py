@@ -39,6 +39,10 @@ def harris(mesh: Mesh, ctx: ShapeContext | None = None, **params) -> np.ndarray:
     return detector.response(mesh, ctx or ShapeContext(mesh))
 
 
+def fixed_ring_moments(mesh: Mesh, ctx: ShapeContext, k: int) -> kernels.NeighbourhoodMoments:
+    return kernels.grow_neighbourhoods(ctx.adjacency, mesh.vertices, np.inf, k).moments
+
+
 # -- closed forms -------------------------------------------------------------------------------
 
 
@@ -74,15 +78,15 @@ def test_quadric_apex_fit_and_response_are_exact(k1, k2):
     apex = 21 * 10 + 10
     assert np.allclose(mesh.vertices[apex], 0)
     ctx = ShapeContext(mesh)
-    rings = ctx.rings(2)
-    fits = kernels.fit_quadrics(kernels.neighbourhood_moments(rings, mesh.vertices))
+    fits = kernels.fit_quadrics(fixed_ring_moments(mesh, ctx, 2))
     a, b, c, d, e, _ = fits.coefficients[apex]
     assert abs(d) < 1e-12 and abs(e) < 1e-12
     hessian = np.linalg.eigvalsh([[2 * a, b], [b, 2 * c]])
     sign = np.sign(fits.frames[apex, 2, 2])  # the fitted normal may point down
     assert sorted(sign * hessian) == pytest.approx(sorted([k1, k2]), rel=1e-9)
-    reach, _ = kernels.outer_ring_distance(mesh.vertices, rings)
-    sigma = reach[apex] / 2
+    rings = ctx.rings(2)
+    ring2 = rings.neighbours(apex)[rings.hops[rings.indptr[apex] : rings.indptr[apex + 1]] == 2]
+    sigma = np.linalg.norm(mesh.vertices[ring2] - mesh.vertices[apex], axis=1).max() / 2  # d(x, R_2(x)) / 2
     response = harris(mesh, ctx, neighbourhood="rings", rings=2)[apex]
     expected = sigma**4 * (k1**2 * k2**2 - 0.04 * (k1**2 + k2**2) ** 2)
     assert response == pytest.approx(expected, rel=1e-9)
@@ -94,7 +98,7 @@ def test_fitted_hessian_matches_principal_curvatures_of_a_paraboloid():
     R = 1.0
     mesh = graph_mesh(161, 1.6, lambda x, y: (x * x + y * y) / (2 * R))
     ctx = ShapeContext(mesh)
-    fits = kernels.fit_quadrics(kernels.neighbourhood_moments(ctx.rings(2), mesh.vertices))
+    fits = kernels.fit_quadrics(fixed_ring_moments(mesh, ctx, 2))
     r = np.linalg.norm(mesh.vertices[:, :2], axis=1)
     inner = np.flatnonzero((r > 0.1) & (r < 0.6))
     a, b, c = fits.coefficients[inner, :3].T
@@ -156,16 +160,19 @@ def test_adaptive_response_equals_per_vertex_reference(cat0):
         assert abs(response[vertex] - expected) <= 1e-7 * trace**2
 
 
-def direct_adaptive_moments(mesh: Mesh, ctx: ShapeContext, delta: float, max_k: int):
-    """The adaptive moments summed straight from every offset x' - x (no centres, no shift)."""
-    rho = np.zeros(mesh.n_vertices, dtype=np.int64)
-    chunks = list(kernels.adaptive_levels(ctx.adjacency, mesh.vertices, delta, max_k))
-    for chunk in chunks:
-        rho[chunk.rows] = chunk.hop
-    return kernels.accumulate_moments(chunks, mesh.n_vertices), rho
+def direct_moments(vertices: np.ndarray, indptr: np.ndarray, indices: np.ndarray) -> kernels.NeighbourhoodMoments:
+    """Moments of CSR neighbourhoods summed straight from the offsets, each monomial x^i y^j z^k
+    evaluated as a power product."""
+    rows = np.repeat(np.arange(indptr.size - 1), np.diff(indptr))
+    offsets = vertices[indices] - vertices[rows]
+    starts = indptr[:-1]
+    columns = [np.add.reduceat(offsets[:, 0] ** i * offsets[:, 1] ** j * offsets[:, 2] ** k, starts)
+               for i, j, k in kernels._MONOMIALS]
+    radius = np.maximum.reduceat(np.linalg.norm(offsets, axis=1), starts)
+    return kernels.NeighbourhoodMoments(np.diff(indptr).astype(float), np.column_stack(columns), radius)
 
 
-def assert_same_moments(fast, direct, tolerance=1e-11):
+def assert_same_moments(fast, direct, tolerance=1e-12):
     assert np.array_equal(fast.count, direct.count)
     assert np.allclose(fast.radius, direct.radius, rtol=1e-12, atol=1e-15)
     degrees = np.array([sum(e) for e in kernels._MONOMIALS])
@@ -182,50 +189,53 @@ def two_components() -> Mesh:
     return Mesh.from_arrays(vertices, np.vstack([big.faces, small.faces + big.n_vertices]), name="two")
 
 
-def test_cell_centred_adaptive_moments_equal_the_direct_sums(cat0):
-    """H1's fast path (sums about grid-cell centres by one sparse product per ring level, then a
-    binomial shift to each vertex) equals summing the monomials of every offset directly."""
+@pytest.fixture(params=["numba", "scipy"])
+def backend(request):
+    """Run a test with the compiled kernel (skipped without numba) and with the scipy fallback."""
+    if request.param == "numba":
+        pytest.importorskip("numba")
+    return request.param
+
+
+def test_fixed_ring_moments_equal_direct_sums_over_the_context_rings(cat0, backend):
+    """delta = inf gives the k-rings: the moments equal power products summed over ``ctx.rings(k)``
+    (the core's breadth-first rings), rho = k and ``outer`` = d(x, R_k(x))."""
+    ctx = ShapeContext(cat0)
+    rings = ctx.rings(2)
+    grown = kernels.grow_neighbourhoods(ctx.adjacency, cat0.vertices, np.inf, 2, backend)
+    assert_same_moments(grown.moments, direct_moments(cat0.vertices, rings.indptr, rings.indices))
+    assert np.all(grown.rho == 2)
+    distance = np.linalg.norm(cat0.vertices[rings.indices] - cat0.vertices[rings.rows()], axis=1)
+    outer = np.maximum.reduceat(np.where(rings.hops == 2, distance, 0.0), rings.indptr[:-1])
+    assert np.array_equal(grown.outer, outer)
+
+
+def test_adaptive_moments_equal_direct_sums_over_breadth_first_neighbourhoods(cat0, backend):
+    """H1's neighbourhoods on cat0: both backends' moments equal direct sums over the rings
+    :func:`kernels.adaptive_rings` lists (checked against breadth-first search below)."""
     ctx = ShapeContext(cat0)
     delta = 0.01 * ctx.bbox_diagonal
-    fast, rho = kernels.adaptive_moments(ctx.adjacency, cat0.vertices, delta, 50)
-    direct, rho_direct = direct_adaptive_moments(cat0, ctx, delta, 50)
-    assert np.array_equal(rho, rho_direct)
-    assert_same_moments(fast, direct)
+    rings, rho = kernels.adaptive_rings(ctx.adjacency, cat0.vertices, delta, 50)
+    grown = kernels.grow_neighbourhoods(ctx.adjacency, cat0.vertices, delta, 50, backend)
+    assert np.array_equal(grown.rho, rho) and rho.max() > 3
+    assert_same_moments(grown.moments, direct_moments(cat0.vertices, rings.indptr, rings.indices))
 
 
-@pytest.mark.parametrize("dense_keys", [True, False])
 @pytest.mark.parametrize("delta, max_k", [(0.2, 50), (0.5, 3)])
-def test_cell_centred_moments_on_small_components_and_capped_rings(monkeypatch, dense_keys, delta, max_k):
-    """Blocks of a few rows, an exhausted component, rings capped at max_k, both key tables."""
-    if not dense_keys:
-        monkeypatch.setattr(kernels, "_DENSE_KEYS", 0)
+def test_adaptive_moments_on_small_components_and_capped_rings(backend, delta, max_k):
+    """An exhausted component (growth stops when the rings run out) and rings capped at max_k."""
     mesh = two_components()
     ctx = ShapeContext(mesh)
-    fast, rho = kernels.adaptive_moments(ctx.adjacency, mesh.vertices, delta, max_k, block_rows=37)
-    direct, rho_direct = direct_adaptive_moments(mesh, ctx, delta, max_k)
-    assert np.array_equal(rho, rho_direct)
-    assert_same_moments(fast, direct)
+    grown = kernels.grow_neighbourhoods(ctx.adjacency, mesh.vertices, delta, max_k, backend)
+    rings, rho = kernels.adaptive_rings(ctx.adjacency, mesh.vertices, delta, max_k)
+    assert np.array_equal(grown.rho, rho)
+    assert_same_moments(grown.moments, direct_moments(mesh.vertices, rings.indptr, rings.indices))
     small = np.arange(225, 234)  # smaller than delta: growth stops when the grid is exhausted or at max_k
     hops = shortest_path(ctx.adjacency[small][:, small], unweighted=True, directed=False)
-    assert np.array_equal(rho[small], np.minimum(hops.max(axis=1), max_k))
-    assert np.array_equal(fast.count[small], (hops <= max_k).sum(axis=1))
+    assert np.array_equal(grown.rho[small], np.minimum(hops.max(axis=1), max_k))
+    assert np.array_equal(grown.moments.count[small], (hops <= max_k).sum(axis=1))
     if max_k == 3:
-        assert rho.max() == 3
-
-
-def test_monomials_and_binomial_shift_match_direct_sums():
-    rng = np.random.default_rng(5)
-    points = 100.0 + rng.normal(size=(40, 3))  # far from the origin, as on a real shape
-    mono = kernels.monomial_matrix(points)
-    expected = np.stack([points[:, 0] ** i * points[:, 1] ** j * points[:, 2] ** k for i, j, k in kernels._ALL], axis=1)
-    assert mono == pytest.approx(expected, rel=1e-14)
-    centres = points.mean(axis=0) + rng.normal(size=(6, 3))
-    offsets = rng.normal(size=(6, 3))
-    about_centre = np.stack([kernels.monomial_matrix(points - c).sum(axis=0) for c in centres])
-    shifted = kernels.shift_moments(about_centre, offsets)
-    direct = np.stack([kernels.monomial_matrix(points - c - t).sum(axis=0) for c, t in zip(centres, offsets)])
-    scale = 40 * 4.0 ** np.array([sum(e) for e in kernels._ALL])
-    assert np.abs(shifted - direct).max() <= 1e-12 * scale.max()
+        assert grown.rho.max() == 3
 
 
 def test_frame_moments_equal_sums_over_rotated_points():
@@ -233,7 +243,8 @@ def test_frame_moments_equal_sums_over_rotated_points():
     rng = np.random.default_rng(6)
     points = rng.normal(size=(5, 30, 3))
     frames = Rotation.random(5, random_state=7).as_matrix()
-    sums = np.stack([kernels.monomial_matrix(p)[:, 1:].sum(axis=0) for p in points], axis=1)  # (34, 5)
+    sums = np.stack([(points[..., 0] ** i * points[..., 1] ** j * points[..., 2] ** k).sum(axis=1)
+                     for i, j, k in kernels._MONOMIALS])  # (34, 5)
     moments = kernels._frame_moments(sums, frames)
     local = np.einsum("nij,npj->npi", frames, points)  # (u, v, z) of every point
     for (i, j, k), value in moments.items():
@@ -262,24 +273,16 @@ def test_degenerate_layouts_get_a_bounded_truncated_fit():
     assert fits.coefficients[0] == pytest.approx(reference_quadric(local), rel=1e-6, abs=1e-9)
 
 
-@pytest.fixture(params=["numba", "scipy"])
-def ring_backend(request, monkeypatch):
-    """Run a test with the numba ring growth (skipped without numba) and with the scipy fallback
-    (numba made unavailable, as on an install without it)."""
-    if request.param == "numba":
-        pytest.importorskip("numba")
-    else:
-        monkeypatch.setattr(kernels, "_numba_growth", lambda: None)
-    return request.param
-
-
-def test_adaptive_rings_match_breadth_first_search(ring_backend):
-    """rho(x) is the first k whose ring reaches delta (Euclidean max), and V_rho(x) all within rho hops."""
+def test_adaptive_rings_match_breadth_first_search(backend):
+    """rho(x) is the first k whose ring reaches delta (Euclidean max), and V_rho(x) all within rho
+    hops: the sparse-product rings listed by ``adaptive_rings``, and the counts, reach and
+    ``d(x, R_rho(x))`` of both backends of ``grow_neighbourhoods``."""
     mesh = graph_mesh(23, 1.0, lambda x, y: 0.3 * np.sin(3 * x) * y, jitter=0.35, seed=2)
     ctx = ShapeContext(mesh)
     hops = shortest_path(ctx.adjacency, unweighted=True, directed=False)
     delta = 0.15
     rings, rho = kernels.adaptive_rings(ctx.adjacency, mesh.vertices, delta, max_k=6)
+    grown = kernels.grow_neighbourhoods(ctx.adjacency, mesh.vertices, delta, 6, backend)
     assert rho.max() > rho.min()  # the jitter makes the ring size vary
     for vertex in range(mesh.n_vertices):
         distance = np.linalg.norm(mesh.vertices - mesh.vertices[vertex], axis=1)
@@ -292,56 +295,34 @@ def test_adaptive_rings_match_breadth_first_search(ring_backend):
             if distance[ring].max() >= delta:
                 expected = k
                 break
-        assert rho[vertex] == expected
+        assert rho[vertex] == grown.rho[vertex] == expected
+        members = hops[vertex] <= expected
+        assert grown.moments.count[vertex] == members.sum()
+        assert grown.moments.radius[vertex] == pytest.approx(distance[members].max(), rel=1e-14)
+        assert grown.outer[vertex] == pytest.approx(distance[hops[vertex] == expected].max(), rel=1e-14)
         row = rings.neighbours(vertex)
-        assert set(row.tolist()) == set(np.flatnonzero(hops[vertex] <= expected).tolist())
+        assert set(row.tolist()) == set(np.flatnonzero(members).tolist())
         row_hops = rings.hops[rings.indptr[vertex] : rings.indptr[vertex + 1]]
         assert np.array_equal(row_hops, hops[vertex, row])
         assert np.array_equal(np.lexsort((row, row_hops)), np.arange(row.size))  # by hop, then index
         assert row[0] == vertex
 
 
-def assert_same_levels(mesh: Mesh, delta: float, max_k: int, block_rows: int) -> None:
-    ctx = ShapeContext(mesh)
-    step = kernels._step_matrix(ctx.adjacency)
-    order = np.random.default_rng(5).permutation(mesh.n_vertices)
-    for lo in range(0, mesh.n_vertices, block_rows):
-        rows = order[lo : lo + block_rows]
-        fast = list(kernels.ring_growth(step, mesh.vertices, rows, delta, max_k, backend="numba"))
-        slow = list(kernels.ring_growth(step, mesh.vertices, rows, delta, max_k, backend="scipy"))
-        assert [level.hop for level in fast] == [level.hop for level in slow] == list(range(1, len(slow) + 1))
-        for a, b in zip(fast, slow):
-            assert np.array_equal(a.active, b.active)
-            assert np.array_equal(a.farthest, b.farthest)  # bit for bit: same stopping decisions
-            assert a.ring.shape == b.ring.shape
-            assert np.array_equal(a.ring.indptr, b.ring.indptr)
-            assert np.array_equal(a.ring.indices, b.ring.indices)  # same columns, same (sorted) order
-            assert a.ring.has_sorted_indices and b.ring.has_sorted_indices
-
-
-@pytest.mark.slow
-def test_numba_ring_growth_equals_the_scipy_fallback(cat0):
-    """The compiled breadth-first search and the sparse products give identical levels on cat0
-    (H1's delta, blocks of the detector's size) and on a mesh with a component smaller than delta
-    and capped rings."""
-    pytest.importorskip("numba")
-    assert_same_levels(cat0, 0.01 * ShapeContext(cat0).bbox_diagonal, 50, kernels.BLOCK_ROWS)
-    assert_same_levels(two_components(), 0.3, 4, 37)
-
-
-def test_ring_growth_backends_are_checked(monkeypatch):
+def test_backends_are_checked(monkeypatch):
     mesh = grid_plane(4, 1.0)
-    step = kernels._step_matrix(ShapeContext(mesh).adjacency)
-    with pytest.raises(ValueError):
-        kernels.ring_growth(step, mesh.vertices, np.arange(3), 0.5, 3, backend="cython")
-    monkeypatch.setattr(kernels, "_numba_growth", lambda: None)
+    adjacency = ShapeContext(mesh).adjacency
+    with pytest.raises(ValueError, match="backend"):
+        kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3, backend="cython")
+    with pytest.raises(ValueError, match="delta"):
+        kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.0, 3)
+    monkeypatch.setattr(kernels, "_compiled_kernels", lambda: None)
     with pytest.raises(ImportError):
-        kernels.ring_growth(step, mesh.vertices, np.arange(3), 0.5, 3, backend="numba")
-    assert len(list(kernels.ring_growth(step, mesh.vertices, np.arange(3), 0.5, 3))) > 0  # auto falls back
+        kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3, backend="numba")
+    assert kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3).rho.max() > 0  # auto falls back
 
 
 def test_importing_shrecbench_does_not_import_numba():
-    """numba is imported only when the Harris ring growth first runs."""
+    """numba is imported only when the Harris neighbourhoods are first grown."""
     code = ("import sys, shrecbench, shrecbench.plugins.harris3d; from shrecbench.core import default_registry; "
             "default_registry(); assert 'numba' not in sys.modules, 'numba imported'")
     subprocess.run([sys.executable, "-c", code], check=True)

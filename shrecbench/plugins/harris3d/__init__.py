@@ -36,17 +36,13 @@ class LocalQuadrics(Key):
     window_center: str
 
     def compute(self, ctx: ShapeContext) -> tuple[kernels.QuadricFits, np.ndarray]:
-        vertices = ctx.mesh.vertices
         if self.neighbourhood == "adaptive":
-            delta = self.size * ctx.bbox_diagonal
-            moments, rho = kernels.adaptive_moments(ctx.adjacency, vertices, delta, self.max_rings)
-            sigma = delta / np.maximum(rho, 1)
+            delta, max_k = self.size * ctx.bbox_diagonal, self.max_rings
         else:
-            rings = ctx.rings(int(self.size))
-            moments = kernels.neighbourhood_moments(rings, vertices)
-            reach, outer = kernels.outer_ring_distance(vertices, rings)
-            sigma = reach / np.maximum(outer, 1)
-        return kernels.fit_quadrics(moments, self.window_center), sigma
+            delta, max_k = np.inf, int(self.size)
+        grown = kernels.grow_neighbourhoods(ctx.adjacency, ctx.mesh.vertices, delta, max_k)
+        reach = delta if self.neighbourhood == "adaptive" else grown.outer
+        return kernels.fit_quadrics(grown.moments, self.window_center), reach / np.maximum(grown.rho, 1)
 
 
 @dataclass(frozen=True)

@@ -1,16 +1,16 @@
 """Pure, batched kernels of the 3D Harris detector (Sipiran & Bustos 2010; SHREC'10 H1-3).
 
 Every function works on plain arrays for many vertices at once; no Python loop runs over the
-vertices (loops run over ring levels and over blocks of a few thousand vertices). The pipeline per
+vertices (loops run over ring levels and over pieces of entries; the one per-vertex loop is
+compiled, in :mod:`.compiled`). The pipeline per
 vertex ``x`` is
 
-1. its neighbourhood: the fixed k-ring of the shape context, or the adaptive rings of the paper,
-   grown level by level by sparse products (:func:`ring_growth`);
-2. the moments of the neighbourhood about ``x`` up to degree 4: for fixed rings summed entry by
-   entry (:func:`neighbourhood_moments`); for the large adaptive neighbourhoods one sparse
-   product per ring level sums the monomials of the points about a nearby grid-cell centre,
-   shared by all the vertices of that cell, and a binomial shift moves the sums to ``x``
-   (:func:`adaptive_moments`, :func:`shift_moments`);
+1. its neighbourhood: the fixed k-ring, or the adaptive rings of the paper, grown ring by ring
+   until they reach delta;
+2. the moments of the neighbourhood about ``x`` up to degree 4, in one compiled breadth-first
+   pass per vertex that sums the offsets' monomials as it reaches them
+   (:func:`grow_neighbourhoods`, numba; the sparse-product rings of :func:`ring_growth` with the
+   entry-by-entry sums of :func:`accumulate_moments` are its reference and its fallback);
 3. from them, the PCA frame (normal = least variance) and the least-squares quadric
    ``z = a u^2 + b uv + c v^2 + d u + e v + g`` in that frame, with the Gaussian window centred
    on ``x`` or on the centroid (:func:`fit_quadrics`);
@@ -27,7 +27,6 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from math import comb
 
 import numpy as np
 import scipy.sparse as sp
@@ -90,175 +89,23 @@ class RingLevel:
     farthest: np.ndarray
 
 
-def _grow_rings(indptr, indices, vertices, rows, delta, max_k):  # pragma: no cover - compiled by numba
-    """Breadth-first rings of every row, regrouped by level (the loop body of the numba path of
-    :func:`ring_growth`; plain Python, jitted lazily by :func:`_numba_growth`).
-
-    Returns ``(level_ptr, active, ring_ptr, cols, farthest)``: level ``h`` (1-based) holds the rows
-    ``active[level_ptr[h-1]:level_ptr[h]]``; their ring ``h`` is CSR ``ring_ptr[level_ptr[h-1] + h - 1 :
-    level_ptr[h] + h]`` into ``cols`` (absolute positions, each row's ring sorted), ``farthest`` as
-    ``active``.
-    """
-    n = vertices.shape[0]
-    b = rows.size
-    stamp = np.full(n, -1, np.int32)
-    ring = np.empty(n, np.int32)  # the current row's rings, level after level
-    bounds = np.empty(max_k + 2, np.int64)
-    capacity = max(16, 64 * b)
-    found = np.empty(capacity, np.int32)  # every row's rings, row after row
-    row_level = np.zeros(b + 1, np.int64)  # row r's levels: level_count[row_level[r]:row_level[r+1]]
-    level_count = np.empty(b * max_k, np.int64)
-    level_far = np.empty(b * max_k, np.float64)
-    row_start = np.empty(b + 1, np.int64)
-    pos = 0
-    slot = 0
-    for r in range(b):
-        x = rows[r]
-        vx, vy, vz = vertices[x, 0], vertices[x, 1], vertices[x, 2]
-        stamp[x] = r
-        ring[0] = x
-        bounds[0], bounds[1] = 0, 1
-        end = 1
-        for hop in range(1, max_k + 1):
-            lo = end
-            far = -np.inf
-            for j in range(bounds[hop - 1], lo):
-                u = ring[j]
-                for e in range(indptr[u], indptr[u + 1]):
-                    w = indices[e]
-                    if stamp[w] != r:
-                        stamp[w] = r
-                        ring[end] = w
-                        end += 1
-                        d0 = vertices[w, 0] - vx
-                        d1 = vertices[w, 1] - vy
-                        d2 = vertices[w, 2] - vz
-                        squared = d0 * d0 + d1 * d1 + d2 * d2
-                        if squared > far:
-                            far = squared
-            bounds[hop + 1] = end
-            if end > lo:
-                far = np.sqrt(far)
-                if end - lo > 32:
-                    ring[lo:end] = np.sort(ring[lo:end])
-                else:  # insertion sort: no allocation for the usual small rings
-                    for i in range(lo + 1, end):
-                        key = ring[i]
-                        j = i - 1
-                        while j >= lo and ring[j] > key:
-                            ring[j + 1] = ring[j]
-                            j -= 1
-                        ring[j + 1] = key
-            level_count[slot] = end - lo
-            level_far[slot] = far
-            slot += 1
-            if end == lo or far >= delta:
-                break
-        row_level[r + 1] = slot
-        row_start[r] = pos
-        size = end - 1
-        if pos + size > capacity:
-            capacity = max(2 * capacity, pos + size)
-            grown = np.empty(capacity, np.int32)
-            grown[:pos] = found[:pos]
-            found = grown
-        found[pos : pos + size] = ring[1:end]
-        pos += size
-    row_start[b] = pos
-    # regroup by level: level h holds every row that computed at least h levels, in row order
-    depth = np.diff(row_level)
-    levels = depth.max() if b else 0
-    level_ptr = np.zeros(levels + 1, np.int64)
-    for h in range(1, levels + 1):
-        level_ptr[h] = level_ptr[h - 1] + np.sum(depth >= h)
-    total = level_ptr[levels]
-    active = np.empty(total, np.int64)
-    farthest = np.empty(total, np.float64)
-    ring_ptr = np.empty(total + levels, np.int64)
-    cols = np.empty(pos, np.int32)
-    out = 0
-    for h in range(1, levels + 1):
-        k = level_ptr[h - 1]
-        ring_ptr[k + h - 1] = out
-        for r in range(b):
-            if depth[r] < h:
-                continue
-            # row r's ring h starts after its rings 1..h-1
-            start = row_start[r]
-            for g in range(h - 1):
-                start += level_count[row_level[r] + g]
-            count = level_count[row_level[r] + h - 1]
-            cols[out : out + count] = found[start : start + count]
-            out += count
-            active[k] = r
-            farthest[k] = level_far[row_level[r] + h - 1]
-            k += 1
-            ring_ptr[k + h - 1] = out
-    return level_ptr, active, ring_ptr, cols, farthest
-
-
-_JITTED: list = []
-
-
-def _numba_growth():
-    """:func:`_grow_rings` compiled by numba (on first use; cached on disk), or ``None`` when numba
-    is not importable. numba is imported here only, so importing shrecbench does not import it."""
-    if not _JITTED:
-        try:
-            import numba
-        except ImportError:
-            _JITTED.append(None)
-        else:
-            _JITTED.append(numba.njit(cache=True, nogil=True)(_grow_rings))
-    return _JITTED[0]
-
-
-RING_BACKENDS = ("auto", "numba", "scipy")
-"""How :func:`ring_growth` grows rings: ``numba`` (compiled breadth-first search), ``scipy`` (sparse
-products, the fallback without numba) or ``auto`` (numba when importable)."""
-
-
 def ring_growth(
-    step: sp.csr_matrix, vertices: np.ndarray, rows: np.ndarray, delta: float, max_k: int,
-    backend: str = "auto",
+    step: sp.csr_matrix, vertices: np.ndarray, rows: np.ndarray, delta: float, max_k: int
 ) -> Iterator[RingLevel]:
-    """The paper's adaptive rings of the vertices ``rows``, one level at a time.
+    """The paper's adaptive rings of the vertices ``rows``, one level at a time, by sparse products.
 
     Vertex ``x`` grows its rings until ``rho(x)``, the smallest ``k`` for which
     ``d(x, R_k(x)) = max_{x' in R_k(x)} |x - x'| >= delta`` (``R_k`` the ring at exactly ``k``
     edges); growth also stops when the rings are exhausted (a small component) or at ``max_k``.
     Level ``k`` holds ring ``k`` of every row with ``rho >= k`` (each ring's columns sorted), so
-    ``rho(x)`` is the last level that holds ``x``. ``vertices`` is ``(n, 3)``. Both backends
-    (:data:`RING_BACKENDS`) give identical levels: the numba one runs a breadth-first search per
-    row; the scipy one grows all rows together, ring ``k + 1`` being the neighbours of ring ``k``
-    (one sparse product with the 0/1 adjacency ``step``) minus rings ``k`` and ``k - 1``.
+    ``rho(x)`` is the last level that holds ``x``. ``vertices`` is ``(n, 3)``. All rows grow
+    together: ring ``k + 1`` is the neighbours of ring ``k`` (one sparse product with the 0/1
+    adjacency ``step``) minus rings ``k`` and ``k - 1``. This is the reference (and the fallback
+    without numba) of the compiled :func:`grow_neighbourhoods`.
     """
     if delta <= 0 or max_k < 1:
         raise ValueError(f"need delta > 0 and max_k >= 1, got {delta} and {max_k}")
-    if backend not in RING_BACKENDS:
-        raise ValueError(f"backend must be one of {RING_BACKENDS}, got {backend!r}")
-    grow = None if backend == "scipy" else _numba_growth()
-    if grow is None and backend == "numba":
-        raise ImportError("the numba ring growth needs numba (pip install numba)")
-    if grow is not None:
-        return _numba_levels(grow, step, vertices, rows, delta, max_k)
     return _scipy_levels(step, vertices, rows, delta, max_k)
-
-
-def _numba_levels(grow, step, vertices, rows, delta, max_k) -> Iterator[RingLevel]:
-    n = step.shape[0]
-    level_ptr, active, ring_ptr, cols, farthest = grow(
-        step.indptr, step.indices, np.ascontiguousarray(vertices, dtype=np.float64),
-        np.ascontiguousarray(rows, dtype=np.int64), float(delta), int(max_k))
-    cols = cols.astype(step.indices.dtype, copy=False)
-    for hop in range(1, level_ptr.size):
-        lo, hi = level_ptr[hop - 1], level_ptr[hop]
-        indptr = ring_ptr[lo + hop - 1 : hi + hop]
-        start, stop = indptr[0], indptr[-1]
-        ring = sp.csr_matrix((np.ones(stop - start, dtype=bool), cols[start:stop], (indptr - start).astype(cols.dtype)),
-                             shape=(hi - lo, n))
-        ring.has_sorted_indices = True
-        yield RingLevel(hop, active[lo:hi], ring, farthest[lo:hi])
 
 
 def _scipy_levels(step, vertices, rows, delta, max_k) -> Iterator[RingLevel]:
@@ -276,7 +123,6 @@ def _scipy_levels(step, vertices, rows, delta, max_k) -> Iterator[RingLevel]:
         nonempty = counts > 0
         farthest = np.full(active.size, -np.inf)
         if offsets.size:
-            # summed in the numba path's order, so that both paths agree to the last bit
             squared = offsets[:, 0] * offsets[:, 0] + offsets[:, 1] * offsets[:, 1] + offsets[:, 2] * offsets[:, 2]
             farthest[nonempty] = np.sqrt(np.maximum.reduceat(squared, ring.indptr[:-1][nonempty]))
         yield RingLevel(hop, active, ring, farthest)
@@ -299,19 +145,6 @@ def adaptive_levels(
     for level in ring_growth(_step_matrix(adjacency), vertices, identity, delta, max_k):
         ring = level.ring
         yield _chunk(coords, level.active, np.diff(ring.indptr), ring.indices.astype(np.int64), level.hop)
-
-
-def ring_chunks(rings: KRings, vertices: np.ndarray, chunk_entries: int = 1 << 20) -> Iterator[NeighbourhoodChunk]:
-    """The entries of fixed rings in blocks of whole rows of about ``chunk_entries`` entries."""
-    coords = np.ascontiguousarray(np.asarray(vertices, dtype=np.float64).T)
-    n = rings.indptr.size - 1
-    lo = 0
-    while lo < n:
-        hi = int(np.searchsorted(rings.indptr, rings.indptr[lo] + chunk_entries, side="right")) - 1
-        hi = min(n, max(hi, lo + 1))
-        start, stop = rings.indptr[lo], rings.indptr[hi]
-        yield _chunk(coords, np.arange(lo, hi), np.diff(rings.indptr[lo : hi + 1]), rings.indices[start:stop], None)
-        lo = hi
 
 
 def adaptive_rings(
@@ -340,17 +173,6 @@ def adaptive_rings(
         hops[dest] = hop
         cursor += count
     return KRings(k=int(rho.max(initial=0)), indptr=indptr, indices=indices, hops=hops), rho
-
-
-def outer_ring_distance(vertices: np.ndarray, rings: KRings) -> tuple[np.ndarray, np.ndarray]:
-    """``d(x, R_h(x))`` for the outermost ring ``h`` each row holds, and that ``h`` (0 if alone)."""
-    n = rings.indptr.size - 1
-    outer = rings.hops[rings.indptr[1:] - 1].astype(np.int64)
-    rows = rings.rows()
-    distance = np.linalg.norm(vertices[rings.indices] - vertices[rows], axis=1)
-    distance[rings.hops != outer[rows]] = 0.0
-    farthest = np.maximum.reduceat(distance, rings.indptr[:-1]) if n else np.zeros(0)
-    return farthest, outer
 
 
 # -- moments -------------------------------------------------------------------------------------
@@ -425,9 +247,7 @@ def accumulate_moments(
 
     Each chunk is cut into pieces of ``piece_entries``; a piece's monomials fill one
     ``(34, m)`` block (degree-3 and -4 rows are products of earlier rows) that a single
-    ``reduceat`` sums per vertex. No cancellation at all, and the fastest way for small
-    neighbourhoods; for the large adaptive ones :func:`adaptive_moments` shares the monomials
-    between the vertices of a cell instead (and is tested against this).
+    ``reduceat`` sums per vertex. Offsets are taken about each vertex itself: no cancellation.
     """
     count = np.zeros(n)
     sums = np.zeros((len(_MONOMIALS), n))
@@ -451,183 +271,66 @@ def accumulate_moments(
     return NeighbourhoodMoments(count, np.ascontiguousarray(sums.T), np.sqrt(radius2))
 
 
-_ALL = ((0, 0, 0),) + _MONOMIALS
-"""The count and the 34 monomials: the columns of the sums of the fast path."""
-_ALL_INDEX = {e: i for i, e in enumerate(_ALL)}
+MOMENT_BACKENDS = ("auto", "numba", "scipy")
+"""How :func:`grow_neighbourhoods` works: ``numba`` (one compiled pass per vertex), ``scipy`` (ring
+levels by sparse products, then :func:`accumulate_moments`; the fallback without numba) or
+``auto`` (numba when importable)."""
 
 
-def _power_plan() -> list[tuple[int, int, int]]:
-    """Each monomial of :data:`_ALL` after the first as ``(row, lower row, axis)``: lower times x_axis."""
-    plan = []
-    for row, e in enumerate(_ALL[1:], start=1):
-        axis = next(a for a in range(3) if e[a])
-        lower = list(e)
-        lower[axis] -= 1
-        plan.append((row, _ALL_INDEX[tuple(lower)], axis))
-    return plan
+def _compiled_kernels():  # type: ignore[no-untyped-def]
+    """The numba-compiled module, or ``None`` when numba is not importable (imported here only)."""
+    try:
+        from . import compiled
+    except ImportError:
+        return None
+    return compiled
 
 
-def _shift_plan() -> list[list[tuple[int, int, int, int]]]:
-    """Per axis, the terms ``(row, source row, power, binomial)`` of a shift along that axis."""
-    plans = []
-    for axis in range(3):
-        terms = []
-        for e, row in _ALL_INDEX.items():
-            for low in range(e[axis]):
-                source = list(e)
-                source[axis] = low
-                terms.append((row, _ALL_INDEX[tuple(source)], e[axis] - low, comb(e[axis], low)))
-        plans.append(terms)
-    return plans
+@dataclass(frozen=True)
+class GrownNeighbourhoods:
+    """Ring neighbourhoods of every vertex: their ``moments``, ``rho`` ``(n,)`` (the outermost
+    ring each holds, 0 for an isolated vertex) and ``outer`` ``(n,)`` (``d(x, R_rho(x))``, the
+    farthest point of that ring from ``x``)."""
+
+    moments: NeighbourhoodMoments
+    rho: np.ndarray
+    outer: np.ndarray
 
 
-_POWER_PLAN = _power_plan()
-_SHIFT_PLAN = _shift_plan()
+def grow_neighbourhoods(
+    adjacency: sp.spmatrix, vertices: np.ndarray, delta: float, max_k: int, backend: str = "auto"
+) -> GrownNeighbourhoods:
+    """The rings of :func:`ring_growth` of every vertex (the paper's adaptive neighbourhoods;
+    with ``delta = inf`` the fixed ``max_k``-rings) and their moments.
 
-
-def monomial_matrix(points: np.ndarray) -> np.ndarray:
-    """``(m, 35)``: the monomials of :data:`_ALL` (1, then degrees 1 to 4) of each point ``(m, 3)``."""
-    out = np.empty((len(_ALL), points.shape[0]))
-    out[0] = 1.0
-    coords = np.ascontiguousarray(points.T)
-    for row, lower, axis in _POWER_PLAN:
-        np.multiply(out[lower], coords[axis], out=out[row])
-    return np.ascontiguousarray(out.T)
-
-
-def shift_moments(sums: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """Moments about ``c`` ``(n, 35)`` (columns :data:`_ALL`) to moments about ``c + offsets``:
-    ``sum (p - c - t)^a = sum_{b <= a} C(a, b) (-t)^(a - b) sum (p - c)^b``, one axis at a time."""
-    moments = np.array(sums.T)
-    for axis in range(3):
-        powers = [None] + [(-offsets[:, axis]) ** k for k in range(1, 5)]
-        source = moments.copy()
-        for row, low, power, coefficient in _SHIFT_PLAN[axis]:
-            moments[row] += coefficient * powers[power] * source[low]
-    return np.ascontiguousarray(moments.T)
-
-
-CELL_SIZE = 2.0
-"""Edge of the grid cells whose centroids the adaptive sums are first taken about, in units of
-delta. Shifting sums taken about a point at distance ``s`` from ``x`` costs about
-``((s + r) / r)^4`` ulps of the degree-4 moments (``r >= delta`` the neighbourhood radius,
-``s`` at most the cell diagonal): at most some 400 here, against some 10^7 for one shape-wide
-centre (on michael1 at delta = 1% of the diagonal that single product is off by up to 6e-8 on
-the moments and 7e-6 on the responses; see ``benchmarks/bench_harris3d.py --stages``)."""
-
-BLOCK_ROWS = 4096
-"""Vertices whose neighbourhoods are grown and summed together (consecutive in cell order)."""
-
-_DENSE_KEYS = 1 << 22
-"""Largest (cell, neighbour) key space of a block handled with a dense table (else a sort)."""
-
-
-def _spread_bits(values: np.ndarray) -> np.ndarray:
-    """The 21 low bits of each value, spread to every third bit (for a Morton code)."""
-    v = values.astype(np.uint64) & np.uint64(0x1FFFFF)
-    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
-                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
-        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
-    return v
-
-
-def spatial_cells(vertices: np.ndarray, size: float) -> tuple[np.ndarray, np.ndarray]:
-    """Cube cells of edge ``size``: the cell of every vertex ``(n,)``, numbered in Morton (Z)
-    order so that consecutive cells are close, and the centroid of each cell's vertices."""
-    grid = np.floor((vertices - vertices.min(axis=0)) / size).astype(np.int64)
-    if grid.size and grid.max() < 1 << 21:
-        x, y, z = (_spread_bits(grid[:, axis]) for axis in range(3))
-        code = x | y << np.uint64(1) | z << np.uint64(2)
-        _, label = np.unique(code, return_inverse=True)
-    else:
-        _, label = np.unique(grid, axis=0, return_inverse=True)
-    label = label.reshape(-1)
-    count = np.bincount(label).astype(np.float64)
-    centres = np.stack([np.bincount(label, vertices[:, a]) for a in range(3)], axis=1) / count[:, None]
-    return label, centres
-
-
-def _cell_sums(
-    vertices: np.ndarray, label: np.ndarray, centres: np.ndarray, rows: np.ndarray,
-    pieces: list[tuple[np.ndarray, sp.csr_matrix]], lut: np.ndarray,
-) -> np.ndarray:
-    """``(rows.size, 35)``: for each row, the sums over its neighbourhood of the monomials of
-    ``x' - c``, ``c`` the centroid of the row's cell.
-
-    ``pieces`` are ``(positions, matrix)``: row ``i`` of the 0/1 CSR ``matrix`` ``(positions.size, n)``
-    holds part of the neighbourhood of ``rows[positions[i]]``. Every (cell, neighbour) pair that
-    occurs gets its monomials once, shared by the rows of that cell; then each piece is one sparse
-    product. ``lut`` is ``n`` entries of -1 (scratch, restored on return).
+    With numba, one compiled breadth-first pass per vertex grows its rings and sums the monomials
+    of the offsets as it reaches them (:func:`.compiled.ring_neighbourhood_moments`); the scipy
+    backend grows all rows together by sparse products and sums entry by entry. Both take the
+    offsets about ``x`` itself (no shift, no cancellation) and agree to rounding (tested).
     """
-    seen = np.zeros(vertices.shape[0], dtype=bool)
-    for _, matrix in pieces:
-        seen[matrix.indices] = True
-    columns = np.flatnonzero(seen)
-    width = columns.size
-    lut[columns] = np.arange(width)
-    cells, row_cell = np.unique(label[rows], return_inverse=True)
-    keys = [np.repeat(row_cell[positions] * width, np.diff(matrix.indptr)) + lut[matrix.indices]
-            for positions, matrix in pieces]
-    lut[columns] = -1
-    if cells.size * width <= _DENSE_KEYS:
-        occurs = np.zeros(cells.size * width, dtype=bool)
-        for k in keys:
-            occurs[k] = True
-        used = np.flatnonzero(occurs)
-        slot = np.zeros(occurs.size, dtype=np.int32)
-        slot[used] = np.arange(used.size, dtype=np.int32)
-        slots = [slot[k] for k in keys]
-    else:
-        used, inverse = np.unique(np.concatenate(keys), return_inverse=True)
-        slots = np.split(inverse.reshape(-1), np.cumsum([k.size for k in keys])[:-1])
-    points = np.take(vertices, columns[used % width], axis=0) - np.take(centres, cells[used // width], axis=0)
-    monomials = monomial_matrix(points)
-    sums = np.zeros((rows.size, len(_ALL)))
-    for (positions, matrix), slot_of in zip(pieces, slots):
-        ones = np.ones(slot_of.size)
-        sums[positions] += sp.csr_matrix((ones, slot_of, matrix.indptr), shape=(positions.size, used.size)) @ monomials
-    return sums
-
-
-def neighbourhood_moments(rings: KRings, vertices: np.ndarray) -> NeighbourhoodMoments:
-    """The moments of fixed neighbourhoods (e.g. the k-rings of the shape context), summed
-    directly: for small rings (20 points for 2-rings on TOSCA) this beats the cell-centred
-    products of :func:`adaptive_moments`, whose gain comes from cells sharing neighbours."""
-    return accumulate_moments(ring_chunks(rings, vertices), rings.indptr.size - 1)
-
-
-def adaptive_moments(
-    adjacency: sp.spmatrix, vertices: np.ndarray, delta: float, max_k: int, block_rows: int = BLOCK_ROWS
-) -> tuple[NeighbourhoodMoments, np.ndarray]:
-    """The moments of the adaptive neighbourhoods (:func:`ring_growth`) and ``rho`` ``(n,)``.
-
-    The vertices are taken in blocks of ``block_rows`` consecutive cells (:func:`spatial_cells`,
-    cells of :data:`CELL_SIZE` delta); each block grows its rings, and every ring level is summed
-    by one sparse product (:func:`_cell_sums`); a final binomial shift moves the sums to each vertex.
-    """
+    if delta <= 0 or max_k < 1:
+        raise ValueError(f"need delta > 0 and max_k >= 1, got {delta} and {max_k}")
+    if backend not in MOMENT_BACKENDS:
+        raise ValueError(f"backend must be one of {MOMENT_BACKENDS}, got {backend!r}")
+    compiled = None if backend == "scipy" else _compiled_kernels()
+    if compiled is None and backend == "numba":
+        raise ImportError("the compiled ring neighbourhoods need numba (pip install numba)")
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
+    if compiled is not None:
+        step = _step_matrix(adjacency)
+        count, sums, radius, rho, outer = compiled.ring_neighbourhood_moments(
+            step.indptr.astype(np.int64, copy=False), step.indices.astype(np.int64, copy=False),
+            vertices, float(delta), int(max_k))
+        return GrownNeighbourhoods(NeighbourhoodMoments(count, sums, radius), rho, outer)
     n = vertices.shape[0]
-    step = _step_matrix(adjacency)
-    label, centres = spatial_cells(vertices, CELL_SIZE * delta)
-    order = np.argsort(label, kind="stable")
-    sums = np.empty((n, len(_ALL)))
-    radius = np.zeros(n)
-    rho = np.zeros(n, dtype=np.int64)
-    lut = np.full(n, -1, dtype=np.int64)
-    for lo in range(0, n, block_rows):
-        rows = order[lo : lo + block_rows]
-        b = rows.size
-        pieces = [(np.arange(b), sp.csr_matrix((np.ones(b, dtype=bool), rows, np.arange(b + 1)), shape=(b, n)))]
-        reach = np.zeros(b)
-        for level in ring_growth(step, vertices, rows, delta, max_k):
-            grown = level.active[np.isfinite(level.farthest)]
-            rho[rows[grown]] = level.hop
-            reach[level.active] = np.maximum(reach[level.active], level.farthest)
-            pieces.append((level.active, level.ring))
-        radius[rows] = reach
-        sums[rows] = _cell_sums(vertices, label, centres, rows, pieces, lut)
-    sums = shift_moments(sums, vertices - centres[label])
-    return NeighbourhoodMoments(sums[:, 0].copy(), np.ascontiguousarray(sums[:, 1:]), radius), rho
+    rho, outer, chunks = np.zeros(n, dtype=np.int64), np.zeros(n), []
+    for chunk in adaptive_levels(adjacency, vertices, delta, max_k):
+        if chunk.hop and chunk.rows.size:
+            starts = np.flatnonzero(np.concatenate([[True], chunk.rows[1:] != chunk.rows[:-1]]))
+            rho[chunk.rows[starts]] = chunk.hop
+            outer[chunk.rows[starts]] = np.maximum.reduceat(chunk.distance, starts)
+        chunks.append(chunk)
+    return GrownNeighbourhoods(accumulate_moments(chunks, n), rho, outer)
 
 
 @dataclass(frozen=True)
