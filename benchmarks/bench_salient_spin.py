@@ -13,6 +13,8 @@ they can be compared across machines and loads:
 
 Every context is fresh (no disk cache), so SP1's time is the cold time: scale maps, inhibition
 and suppression. SP2 and SP3 on the same context reuse the saliency map (shown as "warm").
+The ball sums run compiled when numba is installed (its compile or cache load is timed
+separately, before the runs), or by the scipy path with ``--backend scipy``.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from shrecbench.core import ShapeContext, default_registry, read_mesh
+from shrecbench.plugins.salient import kernels
 from shrecbench.plugins.salient.keys import VertexTree
 from shrecbench.testing import tosca_dir
 
@@ -40,9 +43,22 @@ def main() -> None:
     parser.add_argument("--count-shapes", nargs="*", default=["michael1", "victoria0", "cat0"])
     parser.add_argument("--projection", default=None, choices=("signed", "absolute"),
                         help="override the scale-map projection of SP1-SP3")
+    parser.add_argument("--backend", default="auto", choices=("auto", "scipy"),
+                        help="scipy: the chunked k-d tree path even when numba is installed")
     parser.add_argument("--sweep", nargs="*", type=float, default=[0.05, 0.1, 0.15, 0.2, 0.3],
                         help="also count the points at these thresholds (the saliency map is reused)")
     args = parser.parse_args()
+    if args.backend == "scipy":
+        kernels._compiled = lambda backend: None
+    # numba compiles (or loads from its disk cache) the ball kernels on first use: outside the timings
+    start = time.perf_counter()
+    if kernels._compiled("auto") is not None:
+        tiny = np.eye(3)
+        kernels.inhibit(kernels.gaussian_filter_positions(tiny, [0.5])[:, :, 0], cKDTree(tiny), [1.0])
+        print(f"ball kernels: numba, compile or cache load {time.perf_counter() - start:.2f} s wall "
+              "(excluded from the timings)")
+    else:
+        print("ball kernels: scipy (chunked k-d tree queries and sparse products)")
     root = tosca_dir()
     if root is None:
         raise SystemExit("the TOSCA subset (../shared/data/tosca) is not available")
@@ -72,7 +88,7 @@ def main() -> None:
           f"(normals+adjacency+tree {normals_time:.2f}, scale maps {maps_time:.2f}, "
           f"normalize+inhibit {inhibit_time:.2f}, suppression {nms_time:.3f}); {points.size} points")
     for name in ("SP2", "SP3"):
-        other, warm = timed(lambda: registry.create("detector", name, override).detect(mesh, ctx))
+        other, warm = timed(lambda name=name: registry.create("detector", name, override).detect(mesh, ctx))
         print(f"  {name} warm (saliency map reused): {warm:.3f} s; {other.size} points")
 
     bin_length = si.bin_length(ctx)

@@ -31,20 +31,40 @@ def bumpy_sphere(subdivisions: int = 4, height: float = 0.15, width: float = 0.0
     return mesh, np.argmin(angles, axis=0)
 
 
+@pytest.fixture(params=["numba", "scipy"])
+def backend(request):
+    """Run a kernel test with the compiled ball kernels (skipped without numba) and the scipy path."""
+    if request.param == "numba":
+        pytest.importorskip("numba")
+    return request.param
+
+
 # -- Gaussian filtering and DoG maps -------------------------------------------------------------
 
 
-def test_gaussian_filter_matches_brute_force_across_chunks():
+@pytest.mark.parametrize("coarse_grid", [False, True])
+def test_gaussian_filter_matches_brute_force(backend, coarse_grid, monkeypatch):
+    """Against a dense distance matrix. The scipy path gets a tiny pair budget (many chunks); the
+    compiled one, with ``coarse_grid``, a cell limit that forces cells larger than the radius."""
+    if coarse_grid:
+        monkeypatch.setattr(kernels, "MAX_GRID_CELLS", 8)
     rng = np.random.default_rng(0)
     points = rng.normal(size=(400, 3))
-    sigmas = [0.1, 0.25, 0.4]
-    # A tiny pair budget forces many chunks; the reference is a dense distance matrix.
-    got = kernels.gaussian_filter_positions(points, sigmas, support=2.5, budget=500)
+    sigmas = [0.4, 0.1, 0.25]  # unsorted on purpose
+    got = kernels.gaussian_filter_positions(points, sigmas, support=2.5, budget=500, backend=backend)
     d2 = cdist(points, points, "sqeuclidean")
     for index, sigma in enumerate(sigmas):
         w = np.exp(-d2 / (2 * sigma**2)) * (d2 <= (2.5 * sigma) ** 2)
         expected = (w @ points) / w.sum(axis=1, keepdims=True)
-        np.testing.assert_allclose(got[index], expected, rtol=0, atol=1e-6 * sigma)
+        np.testing.assert_allclose(got[index], expected, rtol=0, atol=(1e-12 if backend == "numba" else 1e-6) * sigma)
+
+
+def test_ball_kernel_backends_are_checked(monkeypatch):
+    points = np.eye(3)
+    with pytest.raises(ValueError, match="backend"):
+        kernels.gaussian_filter_positions(points, [0.1], backend="cython")
+    monkeypatch.setattr(kernels, "_compiled", lambda backend: None)  # as without numba
+    np.testing.assert_allclose(kernels.gaussian_filter_positions(points, [0.1]), points[None])
 
 
 def test_chunked_ball_queries_match_scipy_pairs():
@@ -62,33 +82,33 @@ def test_chunked_ball_queries_match_scipy_pairs():
     assert len(full) == len(set(full)) == 2 * len(expected) + points.shape[0]  # both ways, and each point itself
 
 
-def test_dog_maps_are_the_projected_difference_of_filters():
+def test_dog_maps_are_the_projected_difference_of_filters(backend):
     rng = np.random.default_rng(4)
     points = rng.normal(size=(300, 3))
     normals = points / np.linalg.norm(points, axis=1, keepdims=True)
     sigmas = 0.05 * np.arange(1, 7)
-    maps = kernels.dog_scale_maps(points, normals, sigmas, k=2.5, support=2.5)
-    fine = kernels.gaussian_filter_positions(points, sigmas)
-    coarse = kernels.gaussian_filter_positions(points, 2.5 * sigmas)
+    maps = kernels.dog_scale_maps(points, normals, sigmas, k=2.5, support=2.5, backend=backend)
+    fine = kernels.gaussian_filter_positions(points, sigmas, backend=backend)
+    coarse = kernels.gaussian_filter_positions(points, 2.5 * sigmas, backend=backend)
     np.testing.assert_allclose(maps, np.einsum("snd,nd->sn", fine - coarse, normals), atol=1e-12)
 
 
-def test_isolated_vertex_is_its_own_filter():
+def test_isolated_vertex_is_its_own_filter(backend):
     points = np.array([[0.0, 0, 0], [10.0, 0, 0], [10.1, 0, 0]])
-    got = kernels.gaussian_filter_positions(points, [0.01, 0.1])
+    got = kernels.gaussian_filter_positions(points, [0.01, 0.1], backend=backend)
     np.testing.assert_allclose(got[0], points)  # nothing else within 2.5 * 0.01
     assert got[1][0].tolist() == [0.0, 0.0, 0.0]
     w = np.exp(-0.5)  # the other point is one sigma away
     np.testing.assert_allclose(got[1][1], [(10.0 + 10.1 * w) / (1 + w), 0, 0])
 
 
-def test_dog_maps_of_a_sphere_are_constant_and_match_the_closed_form(sphere4):
+def test_dog_maps_of_a_sphere_are_constant_and_match_the_closed_form(sphere4, backend):
     """On a sphere of radius R sampled uniformly, the truncated Gaussian mean within rho = 2.5 sigma
     sits at R - C sigma^2 / R along the normal, C = (1 - e^-a (1 + a)) / (1 - e^-a), a = 2.5^2 / 2,
     so X_s = C (k^2 - 1) sigma_s^2 / R at every vertex."""
     ctx = ShapeContext(sphere4)
     sigmas = np.array([0.05, 0.08, 0.12])
-    maps = kernels.dog_scale_maps(sphere4.vertices, ctx.vertex_normals, sigmas, k=2.5, support=2.5)
+    maps = kernels.dog_scale_maps(sphere4.vertices, ctx.vertex_normals, sigmas, k=2.5, support=2.5, backend=backend)
     a = 2.5**2 / 2
     c = (1 - np.exp(-a) * (1 + a)) / (1 - np.exp(-a))
     expected = c * (2.5**2 - 1) * sigmas**2
@@ -124,11 +144,11 @@ def test_itti_normalization_by_hand():
     assert not kernels.itti_normalize(np.full(5, 3.0), path_adjacency(5)).any()
 
 
-def test_inhibition_keeps_values_above_the_fraction_of_their_ball():
+def test_inhibition_keeps_values_above_the_fraction_of_their_ball(backend):
     points = np.column_stack([np.arange(7.0), np.zeros(7), np.zeros(7)])  # unit spacing on a line
     values = np.array([1.0, 5.0, 2.0, 3.0, 2.5, 0.5, 4.0])
     tree = cKDTree(points)
-    got = kernels.inhibit(values[None], tree, [2.0], fraction=0.75)[0]
+    got = kernels.inhibit(values[None], tree, [2.0], fraction=0.75, backend=backend)[0]
     # Ball of radius 2 = up to two neighbours on each side; keep if above >= 75% of them.
     keep = []
     for i in range(7):
@@ -138,14 +158,29 @@ def test_inhibition_keeps_values_above_the_fraction_of_their_ball():
     assert got[1] == 5.0 and got[0] == 0.0 and got[6] == 4.0
 
 
-def test_inhibition_counts_ring_neighbours_outside_the_ball():
+def test_inhibition_counts_ring_neighbours_outside_the_ball(backend):
     points = np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]])
     values = np.array([[1.0, 2.0, 3.0]])
     tree = cKDTree(points)
-    alone = kernels.inhibit(values, tree, [0.5], fraction=0.85)  # nobody within 0.5: all kept
+    alone = kernels.inhibit(values, tree, [0.5], fraction=0.85, backend=backend)  # nobody within 0.5: all kept
     np.testing.assert_array_equal(alone, values)
-    ringed = kernels.inhibit(values, tree, [0.5], fraction=0.85, adjacency=path_adjacency(3))
+    ringed = kernels.inhibit(values, tree, [0.5], fraction=0.85, adjacency=path_adjacency(3), backend=backend)
     np.testing.assert_array_equal(ringed, [[0.0, 0.0, 3.0]])
+
+
+def test_inhibition_of_several_maps_matches_brute_force(backend):
+    """Several maps, each with its own radius (unsorted), values with ties, against dense distances."""
+    rng = np.random.default_rng(8)
+    points = rng.uniform(size=(500, 3))
+    maps = rng.integers(0, 6, size=(3, 500)).astype(float)  # many ties: equal values dominate nobody
+    radii = [0.2, 0.08, 0.14]
+    got = kernels.inhibit(maps, cKDTree(points), radii, fraction=0.6, backend=backend)
+    d2 = cdist(points, points, "sqeuclidean")
+    for index, radius in enumerate(radii):
+        inside = (d2 <= radius**2) & ~np.eye(500, dtype=bool)
+        below = (inside & (maps[index][None, :] < maps[index][:, None])).sum(axis=1)
+        keep = below >= 0.6 * inside.sum(axis=1)
+        np.testing.assert_array_equal(got[index], np.where(keep, maps[index], 0.0))
 
 
 def test_component_suppression_keeps_one_maximum_per_nonzero_region_above_threshold():

@@ -23,6 +23,42 @@ from scipy.spatial import cKDTree
 
 from .neighbours import PAIR_BUDGET, half_ball_chunks, sort_into_annuli
 
+BACKENDS = ("auto", "numba", "scipy")
+"""How the ball sums run: ``numba`` (:mod:`.compiled`, each pair once in a uniform grid),
+``scipy`` (chunked k-d tree queries and sparse products; the fallback without numba) or
+``auto`` (numba when importable)."""
+
+MAX_GRID_CELLS = 1 << 24
+"""Largest dense grid the compiled kernels bucket the vertices in (cells grow beyond that)."""
+
+
+def _compiled(backend: str):  # type: ignore[no-untyped-def]
+    """The compiled module for ``backend``, or ``None`` for the scipy path."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if backend == "scipy":
+        return None
+    try:
+        from . import compiled
+    except ImportError:
+        if backend == "numba":
+            raise ImportError("the compiled ball kernels need numba (pip install numba)") from None
+        return None
+    return compiled
+
+
+def _grid(compiled, vertices: np.ndarray, radius: float):  # type: ignore[no-untyped-def]
+    """``(order, points, cells, dims, start, reach)``: the vertices bucketed in cells of edge
+    ``radius / 2`` (coarser if that grid would exceed :data:`MAX_GRID_CELLS`), ``points`` the
+    vertices in grid order, ``reach`` the cells to visit each way so that they cover a ball."""
+    extent = vertices.max(axis=0) - vertices.min(axis=0) if vertices.size else np.zeros(3)
+    size = radius / 2
+    while np.prod(np.floor(extent / size) + 1) > MAX_GRID_CELLS:
+        size *= 2
+    reach = max(1, int(np.ceil(radius / size)))
+    order, cells, dims, start = compiled.grid_order(vertices, size)
+    return order, np.ascontiguousarray(vertices[order]), cells, dims, start, reach
+
 
 def _positive_sigmas(sigmas: Sequence[float]) -> np.ndarray:
     sigmas = np.asarray(sigmas, dtype=np.float64)
@@ -37,6 +73,7 @@ def gaussian_filter_positions(
     support: float = 2.5,
     tree: cKDTree | None = None,
     budget: int = PAIR_BUDGET,
+    backend: str = "auto",
 ) -> np.ndarray:
     """Gaussian-weighted means of the vertex positions, one ``(n, 3)`` array per sigma.
 
@@ -44,19 +81,28 @@ def gaussian_filter_positions(
     over the vertices ``x_j`` within ``support * sigma`` of ``x`` (``x`` included). Returns
     ``(len(sigmas), n, 3)``.
 
-    One ball query at the largest radius serves every sigma, and each pair of vertices is
-    visited once (its weight counts for both ends): a chunk's pairs are sorted into the annuli
-    between consecutive radii, each annulus is a CSR block ``B`` (rows = the chunk's vertices,
+    One neighbour search at the largest radius serves every sigma, and each pair of vertices is
+    visited once (its weight counts for both ends). With numba (:func:`.compiled.gaussian_sums`)
+    the pairs come from a uniform grid and each weight is a float64 exponential. The scipy path
+    (``tree`` and ``budget`` serve it only) sorts a chunk's k-d tree pairs into the annuli
+    between consecutive radii; each annulus is a CSR block ``B`` (rows = the chunk's vertices,
     columns = their later neighbours), and the filter at a sigma adds, over the blocks inside
-    its radius weighted by its Gaussian, ``B @ [x, y, z, 1]`` to the rows and
-    ``B.T @ [x, y, z, 1]`` to the columns.
+    its radius weighted by its Gaussian (float32 exponentials), ``B @ [x, y, z, 1]`` to the rows
+    and ``B.T @ [x, y, z, 1]`` to the columns.
     """
-    vertices = np.asarray(vertices, dtype=np.float64)
+    vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     sigmas = _positive_sigmas(sigmas)
-    tree = cKDTree(vertices) if tree is None else tree
     n = vertices.shape[0]
     order = np.argsort(sigmas)
     radii = support * sigmas[order]
+    compiled = _compiled(backend)
+    if compiled is not None:
+        vertex_order, points, cells, dims, start, reach = _grid(compiled, vertices, float(radii[-1]))
+        sums = compiled.gaussian_sums(points, cells, dims, start, reach, radii, -0.5 / sigmas[order] ** 2)
+        result = np.empty((sigmas.size, n, 3))
+        result[np.ix_(order, vertex_order)] = (sums[:, :, :3] / sums[:, :, 3:]).transpose(1, 0, 2)
+        return result
+    tree = cKDTree(vertices) if tree is None else tree
     n_annuli = radii.size
     homogeneous = np.column_stack([vertices, np.ones(n)])
     out = np.repeat(homogeneous[None], sigmas.size, axis=0)  # every vertex weighs itself by 1
@@ -107,6 +153,7 @@ def dog_scale_maps(
     support: float = 2.5,
     tree: cKDTree | None = None,
     budget: int = PAIR_BUDGET,
+    backend: str = "auto",
 ) -> np.ndarray:
     """Scale maps ``X_s(x) = <n(x), g(x, sigma_s) - g(x, k sigma_s)>``, shape ``(len(sigmas), n)``.
 
@@ -122,7 +169,7 @@ def dog_scale_maps(
     inverse = np.empty(both.size, dtype=np.int64)
     inverse[order] = np.cumsum(new) - 1
     unique = both[order][new]
-    filtered = gaussian_filter_positions(vertices, unique, support, tree, budget)
+    filtered = gaussian_filter_positions(vertices, unique, support, tree, budget, backend)
     fine, coarse = filtered[inverse[: sigmas.size]], filtered[inverse[sigmas.size :]]
     return np.einsum("snd,nd->sn", fine - coarse, np.asarray(normals, dtype=np.float64))
 
@@ -172,6 +219,7 @@ def inhibit(
     fraction: float = 0.85,
     adjacency: sp.spmatrix | None = None,
     budget: int = PAIR_BUDGET,
+    backend: str = "auto",
 ) -> np.ndarray:
     """Zero, in each map, every value that does not dominate ``fraction`` of its neighbourhood.
 
@@ -179,7 +227,8 @@ def inhibit(
     around each vertex, plus its 1-ring in ``adjacency`` when given (so that no vertex is left
     without neighbours where edges are longer than the radius). A vertex keeps its value when
     that value is strictly greater than at least ``fraction`` of its neighbours' values (a vertex
-    with no neighbour keeps it). One ball query at the largest radius serves every map.
+    with no neighbour keeps it). One neighbour search at the largest radius serves every map
+    (compiled, :func:`.compiled.inhibition_counts`, or chunked k-d tree queries).
     """
     maps = np.atleast_2d(np.asarray(maps, dtype=np.float64))
     radii = np.asarray(radii, dtype=np.float64)
@@ -188,6 +237,36 @@ def inhibit(
     n_maps, n = maps.shape
     order = np.argsort(radii)
     sorted_radii = radii[order]
+    compiled = _compiled(backend)
+    if compiled is not None:
+        points = np.ascontiguousarray(tree.data, dtype=np.float64)
+        vertex_order, points, cells, dims, start, reach = _grid(compiled, points, float(sorted_radii[-1]))
+        grid_below, grid_total = compiled.inhibition_counts(
+            points, cells, dims, start, reach, sorted_radii, np.ascontiguousarray(maps[order][:, vertex_order]))
+        below, total = np.empty((n_maps, n)), np.empty((n_maps, n))
+        below[np.ix_(order, vertex_order)] = grid_below
+        total[np.ix_(order, vertex_order)] = grid_total
+    else:
+        below, total = _ball_counts(maps, tree, sorted_radii, order, budget)
+    if adjacency is not None:
+        coo = sp.coo_matrix(adjacency)
+        r, c = coo.row.astype(np.int64), coo.col.astype(np.int64)
+        offsets = tree.data[r] - tree.data[c]
+        d2 = np.einsum("ij,ij->i", offsets, offsets)
+        for index in range(n_maps):
+            outside = (d2 > radii[index] ** 2) & (r != c)  # ring neighbours the ball missed
+            ro, co = r[outside], c[outside]
+            values = maps[index]
+            total[index] += np.bincount(ro, minlength=n)
+            below[index] += np.bincount(ro, values[co] < values[ro], minlength=n)
+    return np.where(below >= fraction * total, maps, 0.0)
+
+
+def _ball_counts(
+    maps: np.ndarray, tree: cKDTree, sorted_radii: np.ndarray, order: np.ndarray, budget: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`inhibit`'s ``(below, total)`` from chunked k-d tree pairs (the scipy path)."""
+    n_maps, n = maps.shape
     below = np.zeros((n_maps, n))
     total = np.zeros((n_maps, n))
     max_chunk = max(1, (2**16 - 1) // n_maps)
@@ -204,17 +283,7 @@ def inhibit(
             values = maps[index]
             vr, vc = values[r], values[c]
             below[index] += np.bincount(r, vc < vr, minlength=n) + np.bincount(c, vr < vc, minlength=n)
-    if adjacency is not None:
-        coo = sp.coo_matrix(adjacency)
-        r, c = coo.row.astype(np.int64), coo.col.astype(np.int64)
-        d = np.linalg.norm(tree.data[r] - tree.data[c], axis=1)
-        for index in range(n_maps):
-            outside = (d > radii[index]) & (r != c)  # ring neighbours the ball missed
-            ro, co = r[outside], c[outside]
-            values = maps[index]
-            total[index] += np.bincount(ro, minlength=n)
-            below[index] += np.bincount(ro, values[co] < values[ro], minlength=n)
-    return np.where(below >= fraction * total, maps, 0.0)
+    return below, total
 
 
 def non_maximum_suppression(

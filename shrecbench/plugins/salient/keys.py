@@ -9,6 +9,7 @@ cache (one float per vertex and scale).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -33,6 +34,8 @@ def _sigmas(ctx: ShapeContext, epsilon: float, n_scales: int) -> np.ndarray:
 @dataclass(frozen=True)
 class ScaleMaps(ArrayKey):
     """The DoG scale maps ``X_s``, ``(n_scales, n)``: ``sigma_s = s * epsilon * bbox diagonal``."""
+
+    version: ClassVar[int] = 2  # 2: float64 exponentials (the compiled filters)
 
     epsilon: float = 0.001
     n_scales: int = 6
@@ -59,6 +62,8 @@ class InhibitedSaliency(ArrayKey):
     magnitude, so that pits count like bumps); map ``s`` is inhibited over balls of radius
     ``inhibition_support * sigma_s`` plus the 1-ring.
     """
+
+    version: ClassVar[int] = 2  # 2: from version-2 scale maps
 
     maps: ScaleMaps = ScaleMaps()
     projection: str = "absolute"
