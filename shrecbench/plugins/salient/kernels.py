@@ -28,8 +28,9 @@ BACKENDS = ("auto", "numba", "scipy")
 ``scipy`` (chunked k-d tree queries and sparse products; the fallback without numba) or
 ``auto`` (numba when importable)."""
 
-MAX_GRID_CELLS = 1 << 24
-"""Largest dense grid the compiled kernels bucket the vertices in (cells grow beyond that)."""
+MAX_GRID_CELLS = 1 << 22
+"""Largest dense grid the compiled kernels bucket the vertices in (its cell index takes 8 bytes
+per cell; cells grow beyond that). The salient radii on michael1 need 17,010 and 252,858 cells."""
 
 
 def _compiled(backend: str):  # type: ignore[no-untyped-def]
