@@ -41,14 +41,22 @@ def grid_order(
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _buffers(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Scratch for :func:`_later_neighbours`: ``found``, ``found_d2``, ``found_inner``."""
+    return np.empty(n, np.int64), np.empty(n), np.empty(n, np.int64)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _later_neighbours(
     p: int, points: np.ndarray, cells: np.ndarray, dims: np.ndarray, start: np.ndarray, reach: int,
-    radius2: float, found: np.ndarray, found_d2: np.ndarray,
+    squared: np.ndarray, found: np.ndarray, found_d2: np.ndarray, found_inner: np.ndarray,
 ) -> int:
-    """The points ``q > p`` (grid order) with ``|points[q] - points[p]|^2 <= radius2``, written to
-    ``found`` with their squared distances in ``found_d2``; returns how many. The cells within
+    """The points ``q > p`` (grid order) within the largest of the ascending squared radii
+    ``squared``: written to ``found``, with their squared distances in ``found_d2`` and the index
+    of the smallest radius that holds them in ``found_inner``; returns how many. The cells within
     ``reach`` cells of ``p``'s cover its ball (cell edge at least ``radius / reach``); along z
     they are one contiguous run of positions per (x, y) column."""
+    radius2 = squared[squared.size - 1]
     ci, cj, ck = cells[p, 0], cells[p, 1], cells[p, 2]
     own = (ci * dims[1] + cj) * dims[2] + ck
     x, y, z = points[p, 0], points[p, 1], points[p, 2]
@@ -64,8 +72,10 @@ def _later_neighbours(
                 dx, dy, dz = points[q, 0] - x, points[q, 1] - y, points[q, 2] - z
                 d2 = dx * dx + dy * dy + dz * dz
                 if d2 <= radius2:
-                    found[count] = q
-                    found_d2[count] = d2
+                    inner = 0
+                    while squared[inner] < d2:
+                        inner += 1
+                    found[count], found_d2[count], found_inner[count] = q, d2, inner
                     count += 1
     return count
 
@@ -81,8 +91,7 @@ def gaussian_sums(
     n, size = points.shape[0], radii.size
     squared = radii * radii
     out = np.zeros((n, size, 4))
-    found = np.empty(n, np.int64)
-    found_d2 = np.empty(n)
+    found, found_d2, found_inner = _buffers(n)
     for p in range(n):
         x, y, z = points[p, 0], points[p, 1], points[p, 2]
         for r in range(size):
@@ -90,14 +99,11 @@ def gaussian_sums(
             out[p, r, 1] += y
             out[p, r, 2] += z
             out[p, r, 3] += 1.0
-        count = _later_neighbours(p, points, cells, dims, start, reach, squared[size - 1], found, found_d2)
+        count = _later_neighbours(p, points, cells, dims, start, reach, squared, found, found_d2, found_inner)
         for t in range(count):
-            d2, q = found_d2[t], found[t]
-            inner = 0
-            while squared[inner] < d2:
-                inner += 1
+            q, d2 = found[t], found_d2[t]
             qx, qy, qz = points[q, 0], points[q, 1], points[q, 2]
-            for r in range(inner, size):
+            for r in range(found_inner[t], size):
                 w = np.exp(d2 * scales[r])
                 out[p, r, 0] += w * qx
                 out[p, r, 1] += w * qy
@@ -122,16 +128,12 @@ def inhibition_counts(
     squared = radii * radii
     below = np.zeros((size, n))
     total = np.zeros((size, n))
-    found = np.empty(n, np.int64)
-    found_d2 = np.empty(n)
+    found, found_d2, found_inner = _buffers(n)
     for p in range(n):
-        count = _later_neighbours(p, points, cells, dims, start, reach, squared[size - 1], found, found_d2)
+        count = _later_neighbours(p, points, cells, dims, start, reach, squared, found, found_d2, found_inner)
         for t in range(count):
-            d2, q = found_d2[t], found[t]
-            inner = 0
-            while squared[inner] < d2:
-                inner += 1
-            for r in range(inner, size):
+            q = found[t]
+            for r in range(found_inner[t], size):
                 total[r, p] += 1.0
                 total[r, q] += 1.0
                 vp, vq = maps[r, p], maps[r, q]
