@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 import tracemalloc
 from collections.abc import Callable
@@ -164,10 +165,10 @@ def main() -> None:
                         help="scipy: H1's adaptive moments by the sparse-product fallback even when numba is installed")
     args = parser.parse_args()
     if args.backend == "scipy":
-        kernels._compiled_kernels = lambda: None
+        sys.modules["numba"] = None  # as without numba: the plugin falls back
     # numba compiles (or loads from its disk cache) the kernel on first use: outside the timings
     start = time.perf_counter()
-    if kernels._compiled_kernels() is not None:  # an edge, with the index types of a mesh's adjacency
+    if kernels._compiled("auto") is not None:  # an edge, with the index types of a mesh's adjacency
         edge = sp.csr_matrix(np.array([[0, 1], [1, 0]]))
         kernels.grow_neighbourhoods(edge, np.eye(2, 3), 0.5, 1)
         print(f"adaptive moments: numba, compile or cache load {time.perf_counter() - start:.2f} s wall "

@@ -20,6 +20,7 @@ separately, before the runs), or by the scipy path with ``--backend scipy``.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import numpy as np
@@ -49,7 +50,7 @@ def main() -> None:
                         help="also count the points at these thresholds (the saliency map is reused)")
     args = parser.parse_args()
     if args.backend == "scipy":
-        kernels._compiled = lambda backend: None
+        sys.modules["numba"] = None  # as without numba: the plugin falls back
     # numba compiles (or loads from its disk cache) the ball kernels on first use: outside the timings
     start = time.perf_counter()
     if kernels._compiled("auto") is not None:

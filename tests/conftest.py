@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 
 import pytest
 
@@ -33,3 +34,15 @@ def michael1(tosca):
 @pytest.fixture(scope="session")
 def sphere4():
     return icosphere(4)
+
+
+@pytest.fixture
+def no_numba(monkeypatch):
+    """numba made unimportable for one test, as on an install without it: ``import numba`` fails
+    and the plugins' already imported ``compiled`` modules are forgotten."""
+    monkeypatch.setitem(sys.modules, "numba", None)
+    for name in [m for m in sys.modules if m.startswith("shrecbench.plugins.") and m.endswith(".compiled")]:
+        package, _, attribute = name.rpartition(".")
+        monkeypatch.delitem(sys.modules, name)
+        if package in sys.modules:
+            monkeypatch.delattr(sys.modules[package], attribute, raising=False)

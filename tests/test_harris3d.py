@@ -308,17 +308,23 @@ def test_adaptive_rings_match_breadth_first_search(backend):
         assert row[0] == vertex
 
 
-def test_backends_are_checked(monkeypatch):
+def test_backends_are_checked():
     mesh = grid_plane(4, 1.0)
     adjacency = ShapeContext(mesh).adjacency
     with pytest.raises(ValueError, match="backend"):
         kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3, backend="cython")
     with pytest.raises(ValueError, match="delta"):
         kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.0, 3)
-    monkeypatch.setattr(kernels, "_compiled_kernels", lambda: None)
-    with pytest.raises(ImportError):
+
+
+def test_without_numba_auto_falls_back_and_numba_is_an_error(no_numba):
+    mesh = grid_plane(4, 1.0)
+    adjacency = ShapeContext(mesh).adjacency
+    with pytest.raises(ImportError, match="numba"):
         kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3, backend="numba")
-    assert kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3).rho.max() > 0  # auto falls back
+    fallback = kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3)
+    reference = kernels.grow_neighbourhoods(adjacency, mesh.vertices, 0.5, 3, backend="scipy")
+    assert fallback.rho.max() > 0 and np.array_equal(fallback.rho, reference.rho)
 
 
 def test_importing_shrecbench_does_not_import_numba():

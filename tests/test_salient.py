@@ -59,11 +59,15 @@ def test_gaussian_filter_matches_brute_force(backend, coarse_grid, monkeypatch):
         np.testing.assert_allclose(got[index], expected, rtol=0, atol=(1e-12 if backend == "numba" else 1e-6) * sigma)
 
 
-def test_ball_kernel_backends_are_checked(monkeypatch):
-    points = np.eye(3)
+def test_ball_kernel_backends_are_checked():
     with pytest.raises(ValueError, match="backend"):
-        kernels.gaussian_filter_positions(points, [0.1], backend="cython")
-    monkeypatch.setattr(kernels, "_compiled", lambda backend: None)  # as without numba
+        kernels.gaussian_filter_positions(np.eye(3), [0.1], backend="cython")
+
+
+def test_without_numba_auto_falls_back_and_numba_is_an_error(no_numba):
+    points = np.eye(3)
+    with pytest.raises(ImportError, match="numba"):
+        kernels.gaussian_filter_positions(points, [0.1], backend="numba")
     np.testing.assert_allclose(kernels.gaussian_filter_positions(points, [0.1]), points[None])
 
 

@@ -4,6 +4,7 @@ Plugins import only the names re-exported here (and the pure kernels of
 :mod:`shrecbench.core.geometry`).
 """
 
+from .backends import BACKENDS, compiled_module
 from .context import (
     LAPLACIANS,
     ArrayKey,
@@ -38,5 +39,5 @@ __all__ = [
     "Geodesic", "Key", "Laplacian", "Mesh", "MeshError", "MethodOutput", "Metric", "Param", "ParamSpec",
     "ParameterError", "PluginError", "PluginInfo", "Registry", "Rings", "ShapeContext", "ShapePair",
     "ShrecbenchError", "Spectrum", "TransformedShape", "Transformation", "default_registry", "hookimpl",
-    "read_mesh", "write_mesh",
+    "read_mesh", "write_mesh", "BACKENDS", "compiled_module",
 ]

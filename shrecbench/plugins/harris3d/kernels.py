@@ -32,6 +32,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from shrecbench.core import compiled_module
 from shrecbench.core.geometry.rings import KRings
 
 MIN_POINTS = 6
@@ -271,19 +272,9 @@ def accumulate_moments(
     return NeighbourhoodMoments(count, np.ascontiguousarray(sums.T), np.sqrt(radius2))
 
 
-MOMENT_BACKENDS = ("auto", "numba", "scipy")
-"""How :func:`grow_neighbourhoods` works: ``numba`` (one compiled pass per vertex), ``scipy`` (ring
-levels by sparse products, then :func:`accumulate_moments`; the fallback without numba) or
-``auto`` (numba when importable)."""
-
-
-def _compiled_kernels():  # type: ignore[no-untyped-def]
-    """The numba-compiled module, or ``None`` when numba is not importable (imported here only)."""
-    try:
-        from . import compiled
-    except ImportError:
-        return None
-    return compiled
+def _compiled(backend: str):  # type: ignore[no-untyped-def]
+    """The numba module of this plugin for ``backend`` (:data:`shrecbench.core.BACKENDS`), or ``None``."""
+    return compiled_module(f"{__package__}.compiled", backend)
 
 
 @dataclass(frozen=True)
@@ -307,14 +298,11 @@ def grow_neighbourhoods(
     of the offsets as it reaches them (:func:`.compiled.ring_neighbourhood_moments`); the scipy
     backend grows all rows together by sparse products and sums entry by entry. Both take the
     offsets about ``x`` itself (no shift, no cancellation) and agree to rounding (tested).
+    ``backend`` is one of :data:`shrecbench.core.BACKENDS`.
     """
     if delta <= 0 or max_k < 1:
         raise ValueError(f"need delta > 0 and max_k >= 1, got {delta} and {max_k}")
-    if backend not in MOMENT_BACKENDS:
-        raise ValueError(f"backend must be one of {MOMENT_BACKENDS}, got {backend!r}")
-    compiled = None if backend == "scipy" else _compiled_kernels()
-    if compiled is None and backend == "numba":
-        raise ImportError("the compiled ring neighbourhoods need numba (pip install numba)")
+    compiled = _compiled(backend)
     vertices = np.ascontiguousarray(vertices, dtype=np.float64)
     if compiled is not None:
         step = _step_matrix(adjacency)

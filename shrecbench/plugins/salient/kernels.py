@@ -21,12 +21,9 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .neighbours import PAIR_BUDGET, half_ball_chunks, sort_into_annuli
+from shrecbench.core import compiled_module
 
-BACKENDS = ("auto", "numba", "scipy")
-"""How the ball sums run: ``numba`` (:mod:`.compiled`, each pair once in a uniform grid),
-``scipy`` (chunked k-d tree queries and sparse products; the fallback without numba) or
-``auto`` (numba when importable)."""
+from .neighbours import PAIR_BUDGET, half_ball_chunks, sort_into_annuli
 
 MAX_GRID_CELLS = 1 << 22
 """Largest dense grid the compiled kernels bucket the vertices in (its cell index takes 8 bytes
@@ -34,18 +31,10 @@ per cell; cells grow beyond that). The salient radii on michael1 need 17,010 and
 
 
 def _compiled(backend: str):  # type: ignore[no-untyped-def]
-    """The compiled module for ``backend``, or ``None`` for the scipy path."""
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-    if backend == "scipy":
-        return None
-    try:
-        from . import compiled
-    except ImportError:
-        if backend == "numba":
-            raise ImportError("the compiled ball kernels need numba (pip install numba)") from None
-        return None
-    return compiled
+    """The ball kernels for ``backend`` (:data:`shrecbench.core.BACKENDS`): :mod:`.compiled`
+    (each pair once in a uniform grid), or ``None`` for the chunked k-d tree queries and sparse
+    products of this module."""
+    return compiled_module(f"{__package__}.compiled", backend)
 
 
 def _grid(compiled, vertices: np.ndarray, radius: float):  # type: ignore[no-untyped-def]
