@@ -15,6 +15,8 @@ from .context import (
     Rings,
     ShapeContext,
     Spectrum,
+    TOSCA_SQRT_AREA,
+    tosca_length_unit,
 )
 from .diskcache import DiskCache
 from .errors import DatasetError, MeshError, ParameterError, PluginError, ShrecbenchError
@@ -39,5 +41,5 @@ __all__ = [
     "Geodesic", "Key", "Laplacian", "Mesh", "MeshError", "MethodOutput", "Metric", "Param", "ParamSpec",
     "ParameterError", "PluginError", "PluginInfo", "Registry", "Rings", "ShapeContext", "ShapePair",
     "ShrecbenchError", "Spectrum", "TransformedShape", "Transformation", "default_registry", "hookimpl",
-    "read_mesh", "write_mesh", "BACKENDS", "compiled_module",
+    "read_mesh", "write_mesh", "BACKENDS", "compiled_module", "TOSCA_SQRT_AREA", "tosca_length_unit",
 ]

@@ -29,6 +29,18 @@ from .mesh import Mesh
 
 log = logging.getLogger(__name__)
 
+TOSCA_SQRT_AREA = 140.0
+"""The square root of a TOSCA null shape's surface area, in TOSCA's units: the length unit of every
+default (michael1 143.8, victoria0 132.9, cat0 139.9; see ``docs/units.md``)."""
+
+
+def tosca_length_unit(area: float) -> float:
+    """Mesh units per TOSCA unit for a shape of surface ``area``: ``sqrt(area) / TOSCA_SQRT_AREA``."""
+    if not np.isfinite(area) or area <= 0:
+        raise ValueError(f"a shape of area {area!r} has no length unit")
+    return float(np.sqrt(area)) / TOSCA_SQRT_AREA
+
+
 LAPLACIANS = ("cotangent", "fem", "meshlp")
 """Discretizations: cotangent stiffness with lumped mass; cotangent stiffness with the consistent
 linear-FEM mass; MeshLP (Belkin, Sun & Wang 2008) with lumped mass."""
@@ -237,11 +249,23 @@ class ShapeContext:
     """Lazily computed, memoized geometry of one mesh. Create one per shape; share it freely.
 
     ``cache`` is an optional :class:`DiskCache` (or a directory) for the keys that persist.
+    ``length_unit`` is how many mesh units make one TOSCA unit, the unit of every length and time
+    default (``R = 5``, spin-image bins, HKS times); ``None`` takes it from this shape's own area
+    (:func:`tosca_length_unit`). The runner gives a transformed shape its null shape's unit, so a
+    scaled shape is measured in its family's units, as the paper measured every shape in TOSCA's.
     """
 
-    def __init__(self, mesh: Mesh, cache: DiskCache | str | os.PathLike[str] | None = None):
+    def __init__(
+        self,
+        mesh: Mesh,
+        cache: DiskCache | str | os.PathLike[str] | None = None,
+        length_unit: float | None = None,
+    ):
         self.mesh = mesh
         self.cache = DiskCache(cache) if isinstance(cache, (str, os.PathLike)) else cache
+        if length_unit is not None and not (np.isfinite(length_unit) and length_unit > 0):
+            raise ValueError(f"length_unit must be a positive finite number, got {length_unit!r}")
+        self._length_unit = None if length_unit is None else float(length_unit)
         self._memo: dict[Key, Any] = {}
         self._lock = threading.RLock()
         self.computed: dict[str, int] = {}
@@ -312,6 +336,16 @@ class ShapeContext:
     def vertex_areas(self) -> np.ndarray:
         """A third of the area of the faces around each vertex (the lumped mass)."""
         return self.laplacian("cotangent")[1].diagonal()
+
+    @property
+    def length_unit(self) -> float:
+        """Mesh units per TOSCA unit (given at construction, else from this shape's area)."""
+        if self._length_unit is None:
+            try:
+                self._length_unit = tosca_length_unit(self.area)
+            except ValueError as exc:
+                raise ValueError(f"{self.label}: {exc}") from None
+        return self._length_unit
 
     @property
     def bbox_diagonal(self) -> float:

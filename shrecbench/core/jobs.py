@@ -345,7 +345,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             corr = dataset.load_correspondence(entry)
             corr.check(null_mesh.n_vertices, mesh.n_vertices)
             null_ctx = ShapeContext(null_mesh, config.cache)
-            ctx = ShapeContext(mesh, config.cache if config.cache_shapes else None)
+            ctx = ShapeContext(mesh, config.cache if config.cache_shapes else None, length_unit=null_ctx.length_unit)
             pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, shape_scale(entry))
             outputs = _Outputs(mesh, ctx, registry)
         except Exception as exc:
