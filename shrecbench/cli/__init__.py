@@ -39,9 +39,9 @@ def main(ctx: click.Context, debug: bool, verbose: int) -> None:
 
 
 def _add_subcommands() -> None:
-    from . import dataset, evaluate, meshes, plugins
+    from . import dataset, evaluate, meshes, plugins, reproduce
 
-    for module in (plugins, meshes, dataset, evaluate):
+    for module in (plugins, meshes, dataset, evaluate, reproduce):
         for command in module.COMMANDS:
             main.add_command(command)
 

@@ -107,9 +107,15 @@ def caption(frame: pd.DataFrame, setting: str, number: int | None = None) -> str
 def winners_table(frame: pd.DataFrame, settings: list[str], metric: str | None = None) -> pd.DataFrame:
     """Per cell, the best of ``settings`` (ties at the shown precision joined with '/'), like Tables 9 and 16."""
     tables = {s: paper_table(frame, s, metric) for s in settings}
-    first = next(iter(tables.values()))
     kind = frame.loc[frame["setting"] == settings[0], "kind"].iloc[0]
     style = style_of(metric or MAIN_METRIC[kind])
+    return winners_of(tables, style.decimals, style.higher_is_better)
+
+
+def winners_of(tables: dict[str, pd.DataFrame], decimals: int = 2, higher_is_better: bool = True) -> pd.DataFrame:
+    """Per cell, the best of the paper-layout ``tables`` (compared at ``decimals`` places, ties joined with '/')."""
+    settings = list(tables)
+    first = next(iter(tables.values()))
     winners = pd.DataFrame(index=first.index, columns=first.columns, dtype=object)
     for row in first.index:
         for column in first.columns:
@@ -117,8 +123,8 @@ def winners_table(frame: pd.DataFrame, settings: list[str], metric: str | None =
             if not values:
                 winners.loc[row, column] = ""
                 continue
-            rounded = {s: round(v, style.decimals) for s, v in values.items()}
-            best = max(rounded.values()) if style.higher_is_better else min(rounded.values())
+            rounded = {s: round(v, decimals) for s, v in values.items()}
+            best = max(rounded.values()) if higher_is_better else min(rounded.values())
             winners.loc[row, column] = "/".join(s for s in settings if rounded.get(s) == best)
     return winners
 
