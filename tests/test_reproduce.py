@@ -233,6 +233,7 @@ def test_reproduce_on_the_embedded_default(tmp_path, monkeypatch):
     assert [f["holds"] for f in summary["findings"]] == [None, None, None, None]
     text = (out / "comparison.md").read_text()
     assert doc.read_text() == text and "embedded default data set" in text and "### H1 (Table 3)" in text
+    assert f"`shrecbench reproduce --out {out} --settings H1,DHK1 --nulls cow --doc {doc}" in text
     assert (out / "report" / "report.html").exists()
     # a second run reuses every stored unit and writes the same cells; notes beside --doc are used
     gap = next((g["id"] for g in summary["gaps"]), None)

@@ -3,13 +3,29 @@
 from __future__ import annotations
 
 import shlex
-import sys
 
 import click
+from click.core import ParameterSource
 
 
 def _split(values: tuple[str, ...]) -> list[str]:
     return [item.strip() for value in values for item in value.split(",") if item.strip()]
+
+
+def _command_line(ctx: click.Context) -> str:
+    """The command as given (the options set on the command line), for the documents' header."""
+    words = ["shrecbench", "reproduce"]
+    for param in ctx.command.params:
+        if not isinstance(param, click.Option) or ctx.get_parameter_source(param.name) != ParameterSource.COMMANDLINE:
+            continue
+        flag = max(param.opts, key=len)
+        values = ctx.params[param.name]
+        if param.is_flag:
+            words += [flag] if values else []
+        else:
+            for value in values if param.multiple else [values]:
+                words += [flag, shlex.quote(str(value))]
+    return " ".join(words)
 
 
 @click.command("reproduce")
@@ -39,11 +55,10 @@ def reproduce_command(data, out, jobs, settings, nulls, doc, gaps, no_renderings
     """
     from shrecbench.core.reproduce import STAGES, reproduce
 
-    command = "shrecbench reproduce " + " ".join(shlex.quote(a) for a in sys.argv[2:]) if len(sys.argv) > 2 \
-        else "shrecbench reproduce"
+    command = _command_line(click.get_current_context())
     result = reproduce(data=data, out=out, jobs=jobs, settings=_split(settings) or None, nulls=_split(nulls) or None,
                        renderings=not no_renderings, doc=doc, gaps=gaps, progress=not no_progress,
-                       command=command.strip(), say=click.echo)
+                       command=command, say=click.echo)
     comparison = result.comparison
     click.secho(f"\n{'setting':<8} {'ours':>9} {'paper':>9} {'ours-paper':>11}", bold=True)
     for row in comparison.averages.itertuples(index=False):

@@ -179,6 +179,7 @@ def reproduce(
     from .runner import evaluate
 
     started = time.perf_counter()
+    started_at = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     chosen = paper.select(list(settings) if settings else None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -212,7 +213,7 @@ def reproduce(
         "command": command, "source": str(source) if source is not None else "embedded default data set",
         "dataset": str(dataset), "embedded": embedded, "nulls": null_names, "settings": [s.name for s in chosen],
         "jobs": jobs, "cpus": os.cpu_count(), "version": __version__,
-        "started": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"), "seconds": dict(seconds),
+        "started": started_at, "seconds": dict(seconds),
     }
     comparison, paths = write_comparison(out, frame, record, gaps=gaps, doc=doc)
     seconds["compare"] = time.perf_counter() - clock
