@@ -128,8 +128,8 @@ def tables_of_frame(frame: pd.DataFrame) -> dict[str, pd.DataFrame]:
     return {s.name: paper_table(frame, s.spec, MAIN_METRIC[s.kind]) for s in paper.SETTINGS if s.spec in present}
 
 
-def _rows(table: pd.DataFrame) -> list[str]:
-    return [CLASS_TITLES[c] for c in CLASSES] + [AVERAGE]
+ROWS = [CLASS_TITLES[c] for c in CLASSES] + [AVERAGE]
+"""The rows of every paper-layout table, in order."""
 
 
 CELL_COLUMNS = ["setting", "kind", "row", "column", "strength", "ours", "paper", "difference"]
@@ -141,7 +141,7 @@ def cell_differences(ours: Mapping[str, pd.DataFrame], published: Mapping[str, p
     records = []
     for setting, table in ours.items():
         ref = published[setting]
-        for row in _rows(table):
+        for row in ROWS:
             for strength, column in enumerate(STRENGTH_COLUMNS, 1):
                 mine = float(table.loc[row, column]) if row in table.index else math.nan
                 theirs = float(ref.loc[row, column])
@@ -270,12 +270,10 @@ def find_gaps(averages: pd.DataFrame, effect: pd.DataFrame) -> list[Gap]:
         if np.isfinite(row.difference) and abs(row.difference) > GAP_THRESHOLD[row.kind]:
             gaps.append(Gap(f"average-{row.setting}", row.kind, "setting average", row.setting,
                             float(row.ours), float(row.paper), float(row.difference)))
-    for row in effect.itertuples(index=False):
-        if row[effect.columns.get_loc("class")] == "average":
-            continue
-        if np.isfinite(row.effect) and abs(row.effect) > GAP_THRESHOLD[row.kind]:
-            klass = row[effect.columns.get_loc("class")]
-            gaps.append(Gap(f"class-{row.kind}-{klass}", row.kind, "class effect", row.row, None, None, float(row.effect)))
+    for row in effect.to_dict("records"):
+        if row["class"] != "average" and np.isfinite(row["effect"]) and abs(row["effect"]) > GAP_THRESHOLD[row["kind"]]:
+            gaps.append(Gap(f"class-{row['kind']}-{row['class']}", row["kind"], "class effect", row["row"], None, None,
+                            float(row["effect"])))
     return gaps
 
 
@@ -432,7 +430,7 @@ def render_markdown(
         on = f", on {spec.spec.partition('@')[2]}'s points" if "@" in spec.spec else ""
         lines += [f"### {setting} (Table {spec.table}{on})", ""]
         rows = []
-        for row in _rows(table):
+        for row in ROWS:
             cells = []
             for column in STRENGTH_COLUMNS:
                 mine = float(table.loc[row, column]) if row in table.index else math.nan
@@ -441,7 +439,7 @@ def render_markdown(
         lines += _pipe(["Transform.", *STRENGTH_COLUMNS], rows) + [""]
         diffs = [[f"**{row}**" if row == AVERAGE else row,
                   *(_number((float(table.loc[row, c]) if row in table.index else math.nan) - float(ref.loc[row, c]),
-                            kind, signed=True) for c in STRENGTH_COLUMNS)] for row in _rows(table)]
+                            kind, signed=True) for c in STRENGTH_COLUMNS)] for row in ROWS]
         lines += ["Ours - paper:", ""] + _pipe(["Transform.", *STRENGTH_COLUMNS], diffs) + [""]
     return "\n".join(lines).rstrip() + "\n"
 
