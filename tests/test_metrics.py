@@ -57,7 +57,7 @@ def test_identity_gives_repeatability_one_and_distance_zero():
     sphere = icosphere(3)
     points = np.arange(0, sphere.n_vertices, 17)
     pair = pair_of(sphere, sphere)
-    rep = metric("repeatability", radius=0.05).compute(pair, detections(points), detections(points))
+    rep = metric("repeatability", radius_unit="absolute", radius=0.05).compute(pair, detections(points), detections(points))
     assert rep["repeatability"] == 1.0
     assert rep["repeatability_shape_to_null"] == rep["repeatability_null_to_shape"] == 1.0
 
@@ -76,7 +76,7 @@ def test_features_moved_beyond_the_radius_are_not_repeatable(plane, ball):
     near = [vertex_at(plane, a + 3, b + 4) for a, b in corners]  # 5.0 away: on the ball's rim
     far = [vertex_at(plane, a + 4, b + 4) for a, b in corners]  # 5.66 away
     pair = pair_of(plane, plane)
-    m = metric("repeatability", radius=5.0 + 1e-9, ball=ball)
+    m = metric("repeatability", radius_unit="absolute", radius=5.0 + 1e-9, ball=ball)
     assert m.compute(pair, detections(px), detections(near))["repeatability"] == 1.0
     assert m.compute(pair, detections(px), detections(far))["repeatability"] == 0.0
     half = near[:2] + far[2:]
@@ -93,7 +93,7 @@ def test_repeatability_matches_a_euclidean_reference_on_a_flat_patch(plane):
     d = np.linalg.norm(v[py][:, None] - v[px][None], axis=2)  # (|F(Y)|, |F(X)|)
     expected_yx = (d.min(axis=1) <= radius).mean()
     expected_xy = (d.min(axis=0) <= radius).mean()
-    result = metric("repeatability", radius=radius).compute(pair_of(plane, plane), detections(px), detections(py))
+    result = metric("repeatability", radius_unit="absolute", radius=radius).compute(pair_of(plane, plane), detections(px), detections(py))
     assert result["repeatability_shape_to_null"] == pytest.approx(expected_yx, abs=1e-12)
     assert result["repeatability_null_to_shape"] == pytest.approx(expected_xy, abs=1e-12)
     assert result["repeatability"] == pytest.approx((expected_yx + expected_xy) / 2)
@@ -107,7 +107,7 @@ def test_features_in_a_hole_are_ignored(plane, ball):
     a, b, c = vertex_at(plane, 8, 8), vertex_at(plane, 32, 10), vertex_at(plane, 20, 20)  # c is in the hole
     px = [a, b, c]
     py = [corr.from_null[a], corr.from_null[b]]
-    result = metric("repeatability", radius=5.0, ball=ball).compute(pair_of(plane, shape, corr), detections(px), detections(py))
+    result = metric("repeatability", radius_unit="absolute", radius=5.0, ball=ball).compute(pair_of(plane, shape, corr), detections(px), detections(py))
     assert corr.from_null[c] == -1
     assert result["repeatability_null_to_shape"] == 1.0  # 2 of 2 counted, not 2 of 3
     assert result["repeatability"] == 1.0
@@ -119,7 +119,7 @@ def test_shape_points_without_ground_truth_are_ignored(plane):
                           from_null=np.arange(plane.n_vertices))
     px = [vertex_at(plane, 5, 5)]
     py = [vertex_at(plane, 5, 6), 100]
-    result = metric("repeatability", radius=5.0).compute(pair_of(plane, plane, corr), detections(px), detections(py))
+    result = metric("repeatability", radius_unit="absolute", radius=5.0).compute(pair_of(plane, plane, corr), detections(px), detections(py))
     assert result["repeatability_shape_to_null"] == 1.0
     assert result["ignored_shape_points"] == 1.0
 
@@ -132,7 +132,7 @@ def test_ball_on_a_scaled_shape_uses_the_null_shapes_units(plane, ball):
     px = [vertex_at(plane, a, b) for a, b in corners]
     moved_4 = [vertex_at(plane, a + 4, b) for a, b in corners]  # 4 null units = 8 units of Y
     moved_6 = [vertex_at(plane, a + 6, b) for a, b in corners]  # 6 null units = 12 units of Y
-    m = metric("repeatability", radius=5.0, ball=ball)
+    m = metric("repeatability", radius_unit="absolute", radius=5.0, ball=ball)
     assert m.compute(pair, detections(px), detections(moved_4))["repeatability"] == 1.0
     assert m.compute(pair, detections(px), detections(moved_6))["repeatability"] == 0.0
 

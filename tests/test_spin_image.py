@@ -49,7 +49,7 @@ def test_plane_puts_all_mass_in_the_beta_zero_row():
     plane = grid_plane(41, size=4.0)
     ctx = ShapeContext(plane)
     centre = np.array([20 * 41 + 20])  # the middle vertex
-    si = default_registry().create("descriptor", "SI")
+    si = default_registry().create("descriptor", "SI", {"resolution": "median"})
     image = si.describe(plane, ctx, centre).reshape(15, 15)
     assert image.sum() > 50
     assert image[7].sum() == pytest.approx(image.sum(), rel=1e-12)
@@ -93,8 +93,13 @@ def test_normalization_and_resolution():
     raw = registry.create("descriptor", "SI").describe(mesh, ctx, np.array([1, 2]))
     unit = registry.create("descriptor", "SI", {"normalize": "sum"}).describe(mesh, ctx, np.array([1, 2]))
     np.testing.assert_allclose(unit, raw / raw.sum(axis=1, keepdims=True))
-    si = registry.create("descriptor", "SI", {"bin_size": 2.0})
+    si = registry.create("descriptor", "SI", {"bin_size": 2.0, "resolution": "median"})
     assert si.bin_length(ctx) == pytest.approx(2 * np.median(ctx.edge_lengths))
+    si = registry.create("descriptor", "SI", {"bin_size": 2.0, "resolution": "mean"})
+    assert si.bin_length(ctx) == pytest.approx(2 * np.mean(ctx.edge_lengths))
+    # the default: a fixed scene resolution of 0.5 TOSCA units, sqrt(area) / 140 mesh units each
+    si = registry.create("descriptor", "SI", {"bin_size": 2.0})
+    assert si.bin_length(ctx) == pytest.approx(2 * 0.5 * np.sqrt(ctx.area) / 140.0)
 
 
 def test_registered_on_sp1_points():

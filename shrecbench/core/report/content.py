@@ -85,6 +85,25 @@ def _null_points(store: ResultsStore, null: str, setting: str) -> np.ndarray | N
     return None
 
 
+def radius_fact(frame: pd.DataFrame) -> str:
+    """R both ways: in TOSCA units and in each null shape's own units (from the metrics' ``radius_tosca``, ``radius``)."""
+    if "metric" not in frame or "value" not in frame:
+        return ""
+    rows = frame[frame["metric"].isin(["radius", "radius_tosca"])].dropna(subset=["value"])
+    if rows.empty:
+        return ""
+    by_null = rows.pivot_table(index="null", columns="metric", values="value", aggfunc="median")
+    if "radius_tosca" in by_null:
+        tosca = np.unique(np.round(by_null["radius_tosca"].dropna().to_numpy(), 4))
+        head = "R = " + " / ".join(f"{t:g}" for t in tosca) + " TOSCA units"
+    else:
+        head = "R"
+    if "radius" not in by_null:
+        return head
+    own = ", ".join(f"{r:.4g} on {null}" for null, r in by_null["radius"].dropna().items())
+    return f"{head} = {own} (each null shape's own units; see docs/units.md)"
+
+
 def build(
     frame: pd.DataFrame,
     figures: Path,
@@ -155,4 +174,7 @@ def build(
          or ", ".join(sorted(set(frame["metric"])))),
         ("Failed units", str(len(tables.failures(frame)))),
     ]
+    radius = radius_fact(frame)
+    if radius:
+        facts.insert(4, ("Repeatability radius", radius))
     return Report(title, facts, sections, tables.failures(frame))

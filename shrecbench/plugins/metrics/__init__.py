@@ -5,7 +5,7 @@ from __future__ import annotations
 from shrecbench.core import Param, hookimpl
 
 from .descriptor_distance import DescriptorDistance
-from .repeatability import BALLS, Repeatability
+from .repeatability import BALLS, RADIUS_UNITS, Repeatability
 
 __all__ = ["DescriptorDistance", "Repeatability"]
 
@@ -17,7 +17,10 @@ def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
         Repeatability,
         summary="(rep(Y,X) + rep(X,Y)) / 2: share of features with a feature of the other shape within a geodesic ball of radius R",
         params=[
-            Param("radius", float, 5.0, "ball radius R in the null shape's units (the paper's R = 5)", low=0.0, low_open=True),
+            Param("radius", float, 5.0, "ball radius R, in TOSCA units (the paper's R = 5; see radius_unit and docs/units.md)",
+                  low=0.0, low_open=True),
+            Param("radius_unit", str, "tosca", "unit of radius: 'tosca' (times the null shape's length unit, "
+                  "sqrt(area) / 140) or 'absolute' (the null shape's own units)", choices=RADIUS_UNITS),
             Param("radius_fraction", float, None, "if set, R is this fraction of the null shape's geodesic diameter instead",
                   low=0.0, high=1.0, low_open=True, nullable=True),
             Param("ball", str, "null", "where rep(X,Y) measures its balls: 'null' (on X through the ground truth, radius R) "

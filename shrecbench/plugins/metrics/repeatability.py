@@ -10,10 +10,18 @@ from . import kernels
 from .keys import GeodesicDiameter
 
 BALLS = ("null", "shape")
+RADIUS_UNITS = ("tosca", "absolute")
+"""``radius`` in TOSCA units (times the null shape's ``length_unit``) or in the null shape's own units."""
 
 
 class Repeatability:
     """``(rep(Y,X) + rep(X,Y)) / 2`` with geodesic balls of radius ``R``.
+
+    ``R`` is ``radius`` TOSCA units, i.e. ``radius * null.length_unit`` in the null shape's units
+    (``radius_unit="tosca"``, the default: the paper's R = 5 on TOSCA, the same share of a shape
+    in metres or millimetres), or ``radius`` itself (``radius_unit="absolute"``), or a fraction of
+    the null's geodesic diameter (``radius_fraction``). One radius serves both shapes of a pair:
+    a transformed shape is measured in its null shape's units.
 
     ``rep(Y,X)``: share of the features of Y whose ground-truth point in X has a feature of X
     within ``R`` (one multi-source run on X from F(X), truncated at ``R``, shared by every
@@ -26,13 +34,17 @@ class Repeatability:
 
     applies_to = "detector"
 
-    def __init__(self, radius: float, radius_fraction: float | None, ball: str):
-        self.radius, self.radius_fraction, self.ball = radius, radius_fraction, ball
+    def __init__(self, radius: float, radius_fraction: float | None, ball: str, radius_unit: str = "tosca"):
+        if radius_unit not in RADIUS_UNITS:
+            raise ValueError(f"radius_unit must be one of {RADIUS_UNITS}, got {radius_unit!r}")
+        self.radius, self.radius_fraction, self.ball, self.radius_unit = radius, radius_fraction, ball, radius_unit
 
     def radius_on(self, null: ShapeContext) -> float:
         """``R`` in the null shape's units."""
         if self.radius_fraction is not None:
             return self.radius_fraction * null.get(GeodesicDiameter())
+        if self.radius_unit == "tosca":
+            return self.radius * null.length_unit
         return self.radius
 
     def prepare_null(self, null: ShapeContext, output: MethodOutput) -> None:
@@ -69,6 +81,7 @@ class Repeatability:
             "ignored_shape_points": float(py.size - valid_y),
             "ignored_null_points": float(px.size - valid_x),
             "radius": float(radius),
+            "radius_tosca": float(radius / pair.null.length_unit),
         }
 
 

@@ -1,8 +1,10 @@
 """Spin images (Johnson & Hebert 1999): the sparse descriptor SI, on the points of SP1 by default.
 
 Bin size, image width and support angle default to Johnson & Hebert's recommendations: bins one
-mesh resolution wide (the median edge length), 15 x 15 bins, a 60-degree support angle. See
-``docs/methods/spin_image.md`` (also for why SI describes SP1's points by default).
+mesh resolution wide, 15 x 15 bins, a 60-degree support angle. Johnson & Hebert fix the mesh
+resolution of the scene; here it is a constant in TOSCA units (:data:`SCENE_RESOLUTION`) times the
+shape's ``length_unit``, so a resampled shape (which keeps its null shape's unit) gets the same
+bins as its null shape. See ``docs/methods/spin_image.md`` and ``docs/units.md``.
 """
 
 from __future__ import annotations
@@ -14,11 +16,22 @@ from shrecbench.plugins.salient.keys import VertexTree
 
 from . import kernels
 
+SCENE_RESOLUTION = 0.5
+"""The fixed scene resolution in TOSCA units: the mean over TOSCA's null shapes (michael1, victoria0,
+cat0) of Johnson & Hebert's mesh resolution, the median edge length (0.287, 0.512, 0.744 TOSCA
+units: mean 0.515, rounded). See docs/methods/spin_image.md."""
+
+RESOLUTIONS = ("scene", "median", "mean")
+
 PARAMS = [
     Param("bin_size", float, 1.0, "bin size in mesh resolutions (see 'resolution')", low=0, low_open=True),
-    Param("resolution", str, "median",
-          "mesh resolution: the 'median' edge length (Johnson & Hebert) or the 'mean' edge length",
-          choices=("median", "mean")),
+    Param("resolution", str, "scene",
+          "mesh resolution: 'scene' (scene_resolution TOSCA units, the same for a shape and its resampled "
+          "versions), or the mesh at hand's 'median' edge length (Johnson & Hebert's definition) or 'mean' one",
+          choices=RESOLUTIONS),
+    Param("scene_resolution", float, SCENE_RESOLUTION,
+          "resolution='scene': the fixed scene resolution in TOSCA units (times the shape's length unit)",
+          low=0, low_open=True),
     Param("image_width", int, 15, "bins per side of the square image (odd: a row at beta = 0)", low=2, high=128),
     Param("support_angle", float, 60.0,
           "largest angle (degrees) between a contributing point's normal and the centre's; 180 = no limit",
@@ -32,15 +45,31 @@ PARAMS = [
 class SpinImageDescriptor:
     """Flattened ``W x W`` spin images (row-major, ``beta`` from +max down, ``alpha`` from 0)."""
 
-    def __init__(self, bin_size: float, resolution: str, image_width: int, support_angle: float, normalize: str):
-        self.bin_size, self.resolution = bin_size, resolution
+    def __init__(
+        self,
+        bin_size: float,
+        resolution: str,
+        image_width: int,
+        support_angle: float,
+        normalize: str,
+        scene_resolution: float = SCENE_RESOLUTION,
+    ):
+        if resolution not in RESOLUTIONS:
+            raise ValueError(f"resolution must be one of {RESOLUTIONS}, got {resolution!r}")
+        self.bin_size, self.resolution, self.scene_resolution = bin_size, resolution, scene_resolution
         self.image_width, self.support_angle, self.normalize = image_width, support_angle, normalize
+
+    def mesh_resolution(self, ctx: ShapeContext) -> float:
+        """The mesh resolution in the shape's units (scene: fixed in TOSCA units; else of this mesh)."""
+        if self.resolution == "scene":
+            return self.scene_resolution * ctx.length_unit
+        if self.resolution == "median":
+            return float(np.median(ctx.edge_lengths))
+        return ctx.mean_edge_length
 
     def bin_length(self, ctx: ShapeContext) -> float:
         """The bin size in the shape's units."""
-        lengths = ctx.edge_lengths
-        resolution = float(np.median(lengths)) if self.resolution == "median" else ctx.mean_edge_length
-        return self.bin_size * resolution
+        return self.bin_size * self.mesh_resolution(ctx)
 
     def describe(self, mesh: Mesh, ctx: ShapeContext, vertices: np.ndarray | None) -> np.ndarray:
         centres = np.arange(mesh.n_vertices) if vertices is None else np.asarray(vertices, dtype=np.int64)
