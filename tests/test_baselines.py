@@ -32,8 +32,15 @@ def test_random_draws_differ_between_shapes_but_repeat_for_one():
     from shrecbench.testing import icosphere
 
     sphere = icosphere(3)
-    moved = sphere.with_vertices(sphere.vertices * 1.01)
+    moved = sphere.with_vertices(sphere.vertices * [1.01, 1.0, 1.0])  # another shape (stretched)
     detector = default_registry().create("detector", "random", {"count": 20, "weighting": "vertex"})
     a = detector.detect(sphere, ShapeContext(sphere))
     assert np.array_equal(a, detector.detect(sphere, ShapeContext(sphere)))
     assert not np.array_equal(a, detector.detect(moved, ShapeContext(moved)))
+    # the same shape in other units (its length unit follows): the same points
+    for factor in (0.01, 1000.0):
+        scaled = sphere.with_vertices(sphere.vertices * factor)
+        assert np.array_equal(a, detector.detect(scaled, ShapeContext(scaled)))
+    # but a scaled shape measured in the null's unit (the scale class) is another shape
+    twice = sphere.with_vertices(sphere.vertices * 2.0)
+    assert not np.array_equal(a, detector.detect(twice, ShapeContext(twice, length_unit=ShapeContext(sphere).length_unit)))

@@ -2,10 +2,29 @@
 
 from __future__ import annotations
 
+import hashlib
+
 import numpy as np
 
 from shrecbench.core import Mesh, Param, ShapeContext, hookimpl
 from shrecbench.core.geometry.geodesic import farthest_point_sampling
+
+SEED_STEP = 2.0**-10
+"""Resolution (TOSCA units) of the coordinates hashed into the random detector's seed."""
+
+
+def shape_seed(mesh: Mesh, length_unit: float) -> int:
+    """A 60-bit seed from the triangles and the vertices in TOSCA units rounded to :data:`SEED_STEP`.
+
+    A copy of the mesh scaled by any factor (with its length unit scaled alike) gets the same
+    seed, up to a coordinate falling within rounding error of a step boundary (about 1e-16
+    relative: a chance near 1e-11 per coordinate on a TOSCA shape); another pose does not.
+    """
+    steps = np.round(np.asarray(mesh.vertices) / (length_unit * SEED_STEP)).astype(np.int64)
+    digest = hashlib.sha256(np.ascontiguousarray(steps).tobytes())
+    digest.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    return int(digest.hexdigest()[:15], 16)
+
 
 COUNT = Param("count", int, 100, "number of points to return", low=1)
 SEED = Param("seed", int, 0, "seed of the random generator (runs are deterministic for a seed)", low=0)
@@ -18,16 +37,18 @@ class RandomDetector:
     the two give different point densities; ``weighting="area"`` samples vertices with
     probability proportional to their share of the area (their lumped mass).
 
-    The generator is seeded with ``seed`` and the mesh's content hash, so the draw is
-    reproducible but differs between shapes: poses that keep the vertex order must not get the
-    same vertex indices (which would make a random detector look perfectly repeatable).
+    The generator is seeded with ``seed`` and a hash of the mesh in TOSCA units (:func:`shape_seed`),
+    so the draw is reproducible but differs between shapes: poses that keep the vertex order must
+    not get the same vertex indices (which would make a random detector look perfectly
+    repeatable); and it does not depend on the data set's unit: the same shape in metres or in
+    millimetres gets the same points.
     """
 
     def __init__(self, count: int, seed: int, weighting: str):
         self.count, self.seed, self.weighting = count, seed, weighting
 
     def detect(self, mesh: Mesh, ctx: ShapeContext) -> np.ndarray:
-        rng = np.random.default_rng([self.seed, int(mesh.content_hash[:15], 16)])
+        rng = np.random.default_rng([self.seed, shape_seed(mesh, ctx.length_unit)])
         count = min(self.count, mesh.n_vertices)
         if self.weighting == "area":
             weights = ctx.vertex_areas

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from shrecbench.core import Mesh, Param, ShapeContext, hookimpl
+from shrecbench.core import Mesh, Param, ShapeContext, hookimpl, tosca_length_unit
 from shrecbench.plugins.salient.keys import VertexTree
 
 from . import kernels
@@ -22,6 +22,8 @@ cat0) of Johnson & Hebert's mesh resolution, the median edge length (0.287, 0.51
 units: mean 0.515, rounded). See docs/methods/spin_image.md."""
 
 RESOLUTIONS = ("scene", "median", "mean")
+SCENE_UNITS = ("context", "shape")
+WEIGHTINGS = ("count", "area")
 
 PARAMS = [
     Param("bin_size", float, 1.0, "bin size in mesh resolutions (see 'resolution')", low=0, low_open=True),
@@ -32,10 +34,18 @@ PARAMS = [
     Param("scene_resolution", float, SCENE_RESOLUTION,
           "resolution='scene': the fixed scene resolution in TOSCA units (times the shape's length unit)",
           low=0, low_open=True),
+    Param("scene_unit", str, "context",
+          "resolution='scene': the TOSCA unit used, 'context' (the shape context's length unit: the null "
+          "shape's for a transformed shape, so bins are fixed across a family) or 'shape' (this mesh's own "
+          "sqrt(area) / 140: bins follow a global scaling of the shape, not its sampling)", choices=SCENE_UNITS),
     Param("image_width", int, 15, "bins per side of the square image (odd: a row at beta = 0)", low=2, high=128),
     Param("support_angle", float, 60.0,
           "largest angle (degrees) between a contributing point's normal and the centre's; 180 = no limit",
           low=0, high=180),
+    Param("weighting", str, "count",
+          "what a contributing vertex adds: 'count' (1, as the paper's occurrences) or 'area' (its area over the "
+          "squared mesh resolution: the counts of a uniformly resampled mesh, as Johnson & Hebert's)",
+          choices=WEIGHTINGS),
     Param("normalize", str, "none",
           "scale of each image: 'none' (bilinear counts, as the paper), 'sum' (unit mass) or 'l2' (unit norm)",
           choices=("none", "sum", "l2")),
@@ -53,16 +63,24 @@ class SpinImageDescriptor:
         support_angle: float,
         normalize: str,
         scene_resolution: float = SCENE_RESOLUTION,
+        scene_unit: str = "context",
+        weighting: str = "count",
     ):
         if resolution not in RESOLUTIONS:
             raise ValueError(f"resolution must be one of {RESOLUTIONS}, got {resolution!r}")
+        if scene_unit not in SCENE_UNITS:
+            raise ValueError(f"scene_unit must be one of {SCENE_UNITS}, got {scene_unit!r}")
         self.bin_size, self.resolution, self.scene_resolution = bin_size, resolution, scene_resolution
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+        self.scene_unit, self.weighting = scene_unit, weighting
         self.image_width, self.support_angle, self.normalize = image_width, support_angle, normalize
 
     def mesh_resolution(self, ctx: ShapeContext) -> float:
         """The mesh resolution in the shape's units (scene: fixed in TOSCA units; else of this mesh)."""
         if self.resolution == "scene":
-            return self.scene_resolution * ctx.length_unit
+            unit = ctx.length_unit if self.scene_unit == "context" else tosca_length_unit(ctx.area)
+            return self.scene_resolution * unit
         if self.resolution == "median":
             return float(np.median(ctx.edge_lengths))
         return ctx.mean_edge_length
@@ -81,6 +99,7 @@ class SpinImageDescriptor:
             self.image_width,
             None if self.support_angle >= 180 else self.support_angle,
             tree=ctx.get(VertexTree()),
+            weights=None if self.weighting == "count" else ctx.vertex_areas / self.mesh_resolution(ctx) ** 2,
         ).reshape(centres.size, -1)
         if self.normalize != "none":
             norms = images.sum(axis=1) if self.normalize == "sum" else np.linalg.norm(images, axis=1)

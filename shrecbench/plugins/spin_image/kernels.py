@@ -61,17 +61,23 @@ def spin_images(
     support_angle: float | None = 60.0,
     tree: cKDTree | None = None,
     budget: int = PAIR_BUDGET,
+    weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """Spin images of the oriented points ``(vertices[c], normals[c])`` for ``c`` in ``centres``.
 
     Every vertex within the image's support contributes (the centre included), if its normal is
     within ``support_angle`` degrees of the centre's normal (``None``: no angle limit). Returns
     ``(len(centres), W, W)`` bilinearly accumulated counts; rows go from ``beta = +beta_max``
-    (row 0) to ``-beta_max``, columns from ``alpha = 0``.
+    (row 0) to ``-beta_max``, columns from ``alpha = 0``. With ``weights`` ``(n,)`` each vertex
+    adds its weight instead of 1 (e.g. its area: the counts of a uniformly resampled mesh).
     """
     vertices = np.asarray(vertices, dtype=np.float64)
     normals = np.asarray(normals, dtype=np.float64)
     centres = np.asarray(centres, dtype=np.int64).reshape(-1)
+    if weights is not None:
+        weights = np.asarray(weights, dtype=np.float64)
+        if weights.shape != (vertices.shape[0],):
+            raise ValueError(f"weights must have shape ({vertices.shape[0]},), got {weights.shape}")
     if bin_size <= 0 or image_width < 2:
         raise ValueError("bin_size must be positive and image_width at least 2")
     tree = cKDTree(vertices) if tree is None else tree
@@ -93,6 +99,7 @@ def spin_images(
         alpha = np.sqrt(np.maximum(np.einsum("ij,ij->i", d, d) - beta * beta, 0.0))
         if cos_limit is not None:
             keep = np.einsum("ij,ij->i", normals[cols], n_c) >= cos_limit
-            local, alpha, beta = local[keep], alpha[keep], beta[keep]
-        images[position[chunk]] = bilinear_accumulate(local, alpha, beta, chunk.size, bin_size, w)
+            local, alpha, beta, cols = local[keep], alpha[keep], beta[keep], cols[keep]
+        mass = None if weights is None else weights[cols]
+        images[position[chunk]] = bilinear_accumulate(local, alpha, beta, chunk.size, bin_size, w, mass)
     return images[inverse]
