@@ -248,7 +248,8 @@ def test_random_points_score_what_their_density_predicts_and_far_below_fps(tmp_p
 
     area, vertex, fps, few = ("random:count=100,weighting=area", "random:count=100,weighting=vertex",
                               "fps:count=10", "random:count=10,weighting=area")
-    frame = evaluate([area, vertex, fps, few], data=tmp_path / "data", out=tmp_path / "out", progress=False)
+    frame = evaluate([area, vertex, fps, few], data=tmp_path / "data", out=tmp_path / "out", progress=False,
+                     radius_unit="absolute")  # R = 5 michael1 units, as the predictions below
     rep = frame[frame["metric"] == "repeatability"].set_index("setting")["value"]
 
     expected_area, expected_vertex = ball_predictions(null, 100, 5.0)

@@ -18,7 +18,11 @@ import click
               help="Results directory (one file per finished shape and method, the table, a cache).")
 @click.option("-j", "--jobs", default=1, show_default=True, type=click.IntRange(1), help="Worker processes.")
 @click.option("--radius", type=click.FloatRange(0, min_open=True), default=None,
-              help="Repeatability ball radius R in the null shape's units [default: 5, as the paper].")
+              help="Repeatability ball radius R in TOSCA units (sqrt(area)/140 of the null shape each) "
+                   "[default: 5, as the paper]; see --radius-unit.")
+@click.option("--radius-unit", type=click.Choice(["tosca", "absolute"]), default=None,
+              help="Unit of --radius: TOSCA units, sqrt(area)/140 of the null shape (default), or the null shape's "
+                   "own units (docs/units.md).")
 @click.option("--radius-fraction", type=click.FloatRange(0, 1, min_open=True), default=None,
               help="Give R as this fraction of the null shape's geodesic diameter instead.")
 @click.option("--ball", type=click.Choice(["null", "shape"]), default=None,
@@ -36,7 +40,7 @@ import click
               help="Format of the results table.")
 @click.option("--no-cache", is_flag=True, help="Keep no disk cache of the null shapes' geodesic fields.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def evaluate_command(detectors, descriptors, data, out, jobs, radius, radius_fraction, ball, metrics, resume,  # type: ignore[no-untyped-def]
+def evaluate_command(detectors, descriptors, data, out, jobs, radius, radius_unit, radius_fraction, ball, metrics, resume,  # type: ignore[no-untyped-def]
                      retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:
     """Evaluate detectors (repeatability) and descriptors (descriptor distance) over a data set."""
     from shrecbench.core.report.tables import MAIN_METRIC, average_points, failures, paper_table
@@ -44,7 +48,7 @@ def evaluate_command(detectors, descriptors, data, out, jobs, radius, radius_fra
 
     frame = evaluate(
         detectors=detectors, descriptors=descriptors, data=data, out=out, jobs=jobs, radius=radius,
-        radius_fraction=radius_fraction, ball=ball, metrics=list(metrics) or None, resume=resume,
+        radius_fraction=radius_fraction, ball=ball, metrics=list(metrics) or None, radius_unit=radius_unit, resume=resume,
         retry_failed=retry_failed, classes=list(classes) or None, strengths=list(strengths) or None,
         nulls=list(nulls) or None, plugins=plugins, cache=not no_cache, results_format=results_format,
         progress=not no_progress,

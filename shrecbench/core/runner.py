@@ -44,7 +44,7 @@ from .store import FORMAT, ResultsStore, records_to_frame
 
 log = logging.getLogger(__name__)
 
-METRIC_OPTIONS = ("radius", "radius_fraction", "ball")
+METRIC_OPTIONS = ("radius", "radius_fraction", "ball", "radius_unit")
 """Metric parameters :func:`evaluate` takes directly (given to every metric that declares them)."""
 
 
@@ -305,6 +305,7 @@ def evaluate(
     radius_fraction: float | None = None,
     ball: str | None = None,
     metrics: Sequence[str | MetricSpec] | None = None,
+    radius_unit: str | None = None,
     resume: bool = False,
     retry_failed: bool = False,
     classes: Sequence[str] | None = None,
@@ -335,7 +336,8 @@ def evaluate(
     specs = method_specs(registry, detectors, descriptors)
     if not specs:
         raise ParameterError("nothing to evaluate: give at least one detector or descriptor")
-    metric_list = metric_specs(registry, metrics, {"radius": radius, "radius_fraction": radius_fraction, "ball": ball})
+    metric_list = metric_specs(registry, metrics, {"radius": radius, "radius_fraction": radius_fraction, "ball": ball,
+                                                   "radius_unit": radius_unit})
     out = Path(out)
     store = ResultsStore(out)
     if not resume and any((out / "units").glob("*/*.json")):
