@@ -243,3 +243,38 @@ def test_area_weighted_spin_images_of_a_resampled_sphere_agree_without_normaliza
         distance[weighting] = float(normalized_l2(images[0], images[1])[0])
     assert distance["area"] < 0.05
     assert distance["count"] > 0.4  # (4 - 1) / (4 + 1) = 0.6 for four times the vertices
+
+
+def test_the_report_states_r_in_tosca_units_and_in_each_null_shapes_units():
+    import pandas as pd
+
+    from shrecbench.core.report.content import radius_fact
+
+    rows = [("michael1", "radius", 5.135), ("michael1", "radius_tosca", 5.0), ("cat0", "radius", 4.995),
+            ("cat0", "radius_tosca", 5.0), ("cat0", "repeatability", 0.9)]
+    frame = pd.DataFrame(rows, columns=["null", "metric", "value"])
+    text = radius_fact(frame)
+    assert text.startswith("R = 5 TOSCA units = ")
+    assert "5.135 on michael1" in text and "4.995 on cat0" in text
+    assert radius_fact(frame[frame["metric"] == "repeatability"]) == ""
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-7, 1e5])
+def test_nearest_feature_labels_do_not_depend_on_the_units(scale):
+    """Sources at 0 and 2 on a line, a vertex at 1.001: the nearest is the second source at every
+    scale (ties are judged relative to the shape's length unit, not to one mesh unit)."""
+    import scipy.sparse as sp
+
+    from shrecbench.plugins.metrics import kernels
+
+    x = np.array([0.0, 1.001, 2.0]) * scale
+    positions = np.column_stack([x, np.zeros(3), np.zeros(3)])
+    graph = sp.csr_matrix((np.diff(x), (np.array([0, 1]), np.array([1, 2]))), shape=(3, 3))
+    sources = np.array([0, 2])
+
+    def exact(src, max_distance=None):
+        d = np.abs(x[:, None] - x[np.asarray(src)][None]).min(axis=1)
+        return np.where(d <= (np.inf if max_distance is None else max_distance), d, np.inf)
+
+    labels = kernels.nearest_source_labels(positions, sources, exact(sources), graph, exact, length_scale=scale)
+    assert labels.tolist() == [0, 1, 1]

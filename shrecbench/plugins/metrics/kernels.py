@@ -119,6 +119,7 @@ def nearest_source_labels(
     slack: float = 0.1,
     rtol: float = 1e-9,
     max_rounds: int = 20,
+    length_scale: float = 1.0,
 ) -> np.ndarray:
     """For every vertex, the index (into ``sources``) of its geodesically nearest source; ``-1`` if unreachable.
 
@@ -127,7 +128,9 @@ def nearest_source_labels(
     ``graph`` give each source a radius; sources are run in spatially separated groups (one
     truncated multi-source run per group, see :func:`_separated_batches`); every vertex whose
     best distance found does not match ``distance`` makes the radii grow and its candidates run
-    again. Ties go to the lower vertex index.
+    again. Ties go to the lower vertex index. Distances equal within ``rtol`` times the larger of
+    the distance and ``length_scale`` (a length of the shape: its TOSCA unit) are ties, so the
+    labels do not depend on the shape's units.
     """
     positions = np.asarray(positions, dtype=np.float64)
     sources = np.asarray(sources, dtype=np.int64)
@@ -166,11 +169,11 @@ def nearest_source_labels(
                 _, which = cKDTree(positions[sources[members]]).query(positions[hit])
                 candidate = members[which]
             dv = d[hit]
-            tol = rtol * np.maximum(1.0, dv)
+            tol = rtol * np.maximum(length_scale, dv)
             better = (dv < best[hit] - tol) | ((np.abs(dv - best[hit]) <= tol) & (candidate < labels[hit]))
             best[hit[better]] = dv[better]
             labels[hit[better]] = candidate[better]
-        mismatch = finite & ~(best <= distance + rtol * np.maximum(1.0, distance))
+        mismatch = finite & ~(best <= distance + rtol * np.maximum(length_scale, distance))
         if not mismatch.any():
             return labels
         need = float(distance[mismatch].max()) * (1.0 + slack) + 2.0 * step

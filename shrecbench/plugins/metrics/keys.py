@@ -22,6 +22,7 @@ class NearestFeature(ArrayKey):
     """For each vertex, the geodesically nearest of ``sources`` (sorted vertex indices); ``-1`` if unreachable."""
 
     sources: tuple[int, ...]
+    version: ClassVar[int] = 2  # 2: ties within 1e-9 of the shape's TOSCA unit, not of 1 mesh unit
 
     def compute(self, ctx: ShapeContext) -> np.ndarray:
         sources = np.asarray(self.sources, dtype=np.int64)
@@ -30,6 +31,7 @@ class NearestFeature(ArrayKey):
         index = kernels.nearest_source_labels(
             ctx.mesh.vertices, sources, distance, graph,
             lambda src, radius: ctx.geodesic_distance(src, radius, memo=False),
+            length_scale=ctx.length_unit,
         )
         return np.where(index >= 0, sources[np.maximum(index, 0)], -1)
 
