@@ -248,9 +248,13 @@ def test_random_points_score_what_their_density_predicts_and_far_below_fps(tmp_p
 
     area, vertex, fps, few = ("random:count=100,weighting=area", "random:count=100,weighting=vertex",
                               "fps:count=10", "random:count=10,weighting=area")
-    frame = evaluate([area, vertex, fps, few], data=tmp_path / "data", out=tmp_path / "out", progress=False,
-                     radius_unit="absolute")  # R = 5 michael1 units, as the predictions below
+    # four draws of each count=100 setting: one draw is off the prediction by up to ~2 sd (0.03-0.04)
+    draws = {name: [f"random:count=100,seed={seed},weighting={name.rsplit('=', 1)[1]}" for seed in range(4)]
+             for name in (area, vertex)}  # labels list the parameters sorted
+    frame = evaluate([*draws[area], *draws[vertex], fps, few], data=tmp_path / "data", out=tmp_path / "out",
+                     progress=False, radius_unit="absolute")  # R = 5 michael1 units, as the predictions below
     rep = frame[frame["metric"] == "repeatability"].set_index("setting")["value"]
+    rep = {**rep.to_dict(), **{name: float(rep[settings].mean()) for name, settings in draws.items()}}
 
     expected_area, expected_vertex = ball_predictions(null, 100, 5.0)
     # michael1: A = 20,673 so q = 78.5 / 20,673 and 1 - (1 - q)^100 = 0.32; 73% of the vertices
