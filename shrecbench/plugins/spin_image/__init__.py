@@ -66,13 +66,11 @@ class SpinImageDescriptor:
         scene_unit: str = "context",
         weighting: str = "count",
     ):
-        if resolution not in RESOLUTIONS:
-            raise ValueError(f"resolution must be one of {RESOLUTIONS}, got {resolution!r}")
-        if scene_unit not in SCENE_UNITS:
-            raise ValueError(f"scene_unit must be one of {SCENE_UNITS}, got {scene_unit!r}")
+        for name, value, allowed in (("resolution", resolution, RESOLUTIONS), ("scene_unit", scene_unit, SCENE_UNITS),
+                                     ("weighting", weighting, WEIGHTINGS)):
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         self.bin_size, self.resolution, self.scene_resolution = bin_size, resolution, scene_resolution
-        if weighting not in WEIGHTINGS:
-            raise ValueError(f"weighting must be one of {WEIGHTINGS}, got {weighting!r}")
         self.scene_unit, self.weighting = scene_unit, weighting
         self.image_width, self.support_angle, self.normalize = image_width, support_angle, normalize
 
