@@ -17,7 +17,7 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from shrecbench.core import Correspondence, Mesh, ShapeContext, read_mesh
-from shrecbench.core.dataset import DatasetWriter
+from shrecbench.core.dataset import Dataset, DatasetWriter
 from shrecbench.core.geometry import basic
 from shrecbench.core.report.tables import paper_table
 from shrecbench.core.runner import evaluate
@@ -158,7 +158,8 @@ def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch):
     assert sbtestplug.CALLS.count("ball") == 1  # detection on the null shape: once, not once per shape
     assert len(sbtestplug.CALLS) == 1 + 9
     null_points = tuple(range(0, icosphere(3).n_vertices, 7))
-    ball_test = [r for r in runs if r == ("ball", null_points, 5.0)]
+    radius = 5.0 * ShapeContext(Dataset.open(data).load_null("ball")).length_unit  # R = 5 TOSCA units
+    ball_test = [r for r in runs if r[:2] == ("ball", null_points) and r[2] == pytest.approx(radius, rel=1e-12)]
     assert len(ball_test) == 1  # the ball field around F(X) is computed once for the 9 pairs
 
 
