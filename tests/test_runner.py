@@ -17,7 +17,7 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from shrecbench.core import Correspondence, Mesh, ShapeContext, read_mesh
-from shrecbench.core.dataset import DatasetWriter
+from shrecbench.core.dataset import Dataset, DatasetWriter
 from shrecbench.core.geometry import basic
 from shrecbench.core.report.tables import paper_table
 from shrecbench.core.runner import evaluate
@@ -158,7 +158,8 @@ def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch):
     assert sbtestplug.CALLS.count("ball") == 1  # detection on the null shape: once, not once per shape
     assert len(sbtestplug.CALLS) == 1 + 9
     null_points = tuple(range(0, icosphere(3).n_vertices, 7))
-    ball_test = [r for r in runs if r == ("ball", null_points, 5.0)]
+    radius = 5.0 * ShapeContext(Dataset.open(data).load_null("ball")).length_unit  # R = 5 TOSCA units
+    ball_test = [r for r in runs if r[:2] == ("ball", null_points) and r[2] == pytest.approx(radius, rel=1e-12)]
     assert len(ball_test) == 1  # the ball field around F(X) is computed once for the 9 pairs
 
 
@@ -248,8 +249,13 @@ def test_random_points_score_what_their_density_predicts_and_far_below_fps(tmp_p
 
     area, vertex, fps, few = ("random:count=100,weighting=area", "random:count=100,weighting=vertex",
                               "fps:count=10", "random:count=10,weighting=area")
-    frame = evaluate([area, vertex, fps, few], data=tmp_path / "data", out=tmp_path / "out", progress=False)
+    # four draws of each count=100 setting: one draw is off the prediction by up to ~2 sd (0.03-0.04)
+    draws = {name: [f"random:count=100,seed={seed},weighting={name.rsplit('=', 1)[1]}" for seed in range(4)]
+             for name in (area, vertex)}  # labels list the parameters sorted
+    frame = evaluate([*draws[area], *draws[vertex], fps, few], data=tmp_path / "data", out=tmp_path / "out",
+                     progress=False, radius_unit="absolute")  # R = 5 michael1 units, as the predictions below
     rep = frame[frame["metric"] == "repeatability"].set_index("setting")["value"]
+    rep = {**rep.to_dict(), **{name: float(rep[settings].mean()) for name, settings in draws.items()}}
 
     expected_area, expected_vertex = ball_predictions(null, 100, 5.0)
     # michael1: A = 20,673 so q = 78.5 / 20,673 and 1 - (1 - q)^100 = 0.32; 73% of the vertices
