@@ -126,8 +126,9 @@ def test_an_absolute_radius_on_a_cow_in_metres_covers_the_cow(runs, tmp_path):
 
 
 def test_spin_image_bins_of_a_null_and_its_resampled_versions_are_equal(tmp_path):
-    """Sampling class: the resampled shape keeps its null shape's length unit, so the bins (and
-    the support) are the same; the per-mesh resolution (Johnson & Hebert's median edge) is not."""
+    """Sampling class: bins from the shape's own size (the default) stay within 2% of the null
+    shape's (resampling keeps the area), with the context's unit (the null's) they are equal; the
+    per-mesh resolution (Johnson & Hebert's median edge) grows by more than 30%."""
     cow = next(m for m in default_null_shapes() if m.name == "cow")
     write_mesh(cow, tmp_path / "nulls" / "cow.off")
     generate_dataset(tmp_path / "nulls", tmp_path / "data", classes=["sampling"], strengths=[1, 3, 5], seed=0)
@@ -135,12 +136,14 @@ def test_spin_image_bins_of_a_null_and_its_resampled_versions_are_equal(tmp_path
     null_ctx = ShapeContext(data.load_null("cow"))
     registry = default_registry()
     scene = registry.create("descriptor", "SI")
+    family = registry.create("descriptor", "SI", {"scene_unit": "context"})
     per_mesh = registry.create("descriptor", "SI", {"resolution": "median"})
     for entry in data.shapes:
         mesh = data.load_shape(entry)
         assert mesh.n_vertices < 0.6 * null_ctx.mesh.n_vertices  # really resampled
         ctx = ShapeContext(mesh, length_unit=null_ctx.length_unit)  # as the runner builds it
-        assert scene.bin_length(ctx) == scene.bin_length(null_ctx)
+        assert scene.bin_length(ctx) == pytest.approx(scene.bin_length(null_ctx), rel=0.02)
+        assert family.bin_length(ctx) == family.bin_length(null_ctx)
         assert per_mesh.bin_length(ctx) > 1.3 * per_mesh.bin_length(null_ctx)
     # 0.5 TOSCA units of a cow of bounding-box diagonal 200
     assert scene.bin_length(null_ctx) == pytest.approx(0.5 * np.sqrt(null_ctx.area) / 140)

@@ -34,10 +34,11 @@ PARAMS = [
     Param("scene_resolution", float, SCENE_RESOLUTION,
           "resolution='scene': the fixed scene resolution in TOSCA units (times the shape's length unit)",
           low=0, low_open=True),
-    Param("scene_unit", str, "context",
-          "resolution='scene': the TOSCA unit used, 'context' (the shape context's length unit: the null "
-          "shape's for a transformed shape, so bins are fixed across a family) or 'shape' (this mesh's own "
-          "sqrt(area) / 140: bins follow a global scaling of the shape, not its sampling)", choices=SCENE_UNITS),
+    Param("scene_unit", str, "shape",
+          "resolution='scene': the TOSCA unit used, 'shape' (this mesh's own sqrt(area) / 140: bins follow a "
+          "global scaling of the shape, as Johnson & Hebert's mesh resolution does, but not its sampling) or "
+          "'context' (the shape context's length unit: the null shape's for a transformed shape, so bins are "
+          "fixed across a family)", choices=SCENE_UNITS),
     Param("image_width", int, 15, "bins per side of the square image (odd: a row at beta = 0)", low=2, high=128),
     Param("support_angle", float, 60.0,
           "largest angle (degrees) between a contributing point's normal and the centre's; 180 = no limit",
@@ -63,7 +64,7 @@ class SpinImageDescriptor:
         support_angle: float,
         normalize: str,
         scene_resolution: float = SCENE_RESOLUTION,
-        scene_unit: str = "context",
+        scene_unit: str = "shape",
         weighting: str = "count",
     ):
         for name, value, allowed in (("resolution", resolution, RESOLUTIONS), ("scene_unit", scene_unit, SCENE_UNITS),
