@@ -66,26 +66,25 @@ def tosca_dir() -> Path | None:
 def check_plugin(kind: str, name: str, mesh: Mesh | None = None, registry=None) -> None:  # type: ignore[no-untyped-def]
     """Build a registered detector or descriptor with its defaults and check its output on ``mesh``.
 
-    Raises ``AssertionError`` with a message naming the plugin on the first violation.
+    Raises ``AssertionError`` with a message naming the plugin on the first violation; the checks
+    are the runner's own (:func:`shrecbench.core.validate.check_points` and ``check_descriptors``).
     """
     from .core.context import ShapeContext
     from .core.registry import default_registry
+    from .core.validate import OutputError, check_descriptors, check_points
 
     registry = registry or default_registry()
     info = registry.get(kind, name)
     mesh = mesh or icosphere(3)
     ctx = ShapeContext(mesh)
-    if kind == "detector":
-        points = np.asarray(registry.create(kind, name).detect(mesh, ctx))
-        assert points.ndim == 1, f"{info.label}: detect must return a 1-D array, got shape {points.shape}"
-        assert np.issubdtype(points.dtype, np.integer), f"{info.label}: detect must return integers"
-        assert points.size == 0 or (points.min() >= 0 and points.max() < mesh.n_vertices), f"{info.label}: index out of range"
-        assert np.unique(points).size == points.size, f"{info.label}: repeated vertices"
-    elif kind == "descriptor":
-        vertices = None if info.dense else np.arange(0, mesh.n_vertices, max(1, mesh.n_vertices // 10))
-        out = np.asarray(registry.create(kind, name).describe(mesh, ctx, vertices))
-        rows = mesh.n_vertices if vertices is None else vertices.size
-        assert out.ndim == 2 and out.shape[0] == rows, f"{info.label}: expected ({rows}, d), got {out.shape}"
-        assert np.isfinite(out).all(), f"{info.label}: non-finite descriptor values"
-    else:
-        raise ValueError(f"check_plugin checks detectors and descriptors, not {kind}s")
+    try:
+        if kind == "detector":
+            check_points(registry.create(kind, name).detect(mesh, ctx), mesh.n_vertices, info.label)
+        elif kind == "descriptor":
+            vertices = None if info.dense else np.arange(0, mesh.n_vertices, max(1, mesh.n_vertices // 10))
+            rows = mesh.n_vertices if vertices is None else vertices.size
+            check_descriptors(registry.create(kind, name).describe(mesh, ctx, vertices), rows, info.label)
+        else:
+            raise ValueError(f"check_plugin checks detectors and descriptors, not {kind}s")
+    except OutputError as exc:
+        raise AssertionError(str(exc)) from None

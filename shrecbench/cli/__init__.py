@@ -1,7 +1,8 @@
 """The ``shrecbench`` command line: thin click commands that parse, call the Python API, print.
 
-Every :class:`~shrecbench.core.errors.ShrecbenchError` becomes a one-line message on stderr and
-exit code 2; no traceback unless ``--debug`` is given.
+Every :class:`~shrecbench.core.errors.ShrecbenchError` (an input error) and every ``OSError`` (an
+unreadable or unwritable path, a full disk) becomes a one-line message on stderr and exit code 2;
+no traceback unless ``--debug`` is given.
 """
 
 from __future__ import annotations
@@ -23,6 +24,13 @@ class _FriendlyGroup(click.Group):
             if ctx.obj and ctx.obj.get("debug"):
                 raise
             click.echo(f"Error: {exc}", err=True)
+            sys.exit(2)
+        except OSError as exc:  # unwritable or missing paths, a full disk: an input/output error
+            if ctx.obj and ctx.obj.get("debug"):
+                raise
+            where = exc.filename if exc.filename is not None else ""
+            reason = exc.strerror or str(exc)
+            click.echo(f"Error: {where}: {reason}" if where else f"Error: {reason}", err=True)
             sys.exit(2)
 
 

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import click
 
+from shrecbench.core.executors import DEFAULT_UNIT_TIMEOUT
+
 
 @click.command("evaluate")
 @click.option("-d", "--detector", "detectors", multiple=True, metavar="NAME[:K=V,...]",
-              help="A detector setting to evaluate (repeatable), e.g. H1 or fps:count=50.")
+              help="A detector setting to evaluate (repeatable, or comma-separated), e.g. H1 or fps:count=50.")
 @click.option("-D", "--descriptor", "descriptors", multiple=True, metavar="NAME[:K=V,...][@DETECTOR]",
               help="A descriptor setting to evaluate (repeatable); a sparse one runs on its registered detector's "
                    "points unless @DETECTOR is given, e.g. SI@fps:count=50.")
@@ -17,6 +19,8 @@ import click
 @click.option("-o", "--out", default="shrecbench-results", show_default=True, type=click.Path(file_okay=False),
               help="Results directory (one file per finished shape and method, the table, a cache).")
 @click.option("-j", "--jobs", default=1, show_default=True, type=click.IntRange(1), help="Worker processes.")
+@click.option("--unit-timeout", default=DEFAULT_UNIT_TIMEOUT, show_default=True, type=click.FloatRange(0),
+              help="Seconds one (shape, method) unit may run before it is stopped and recorded as failed (0: no limit).")
 @click.option("--radius", type=click.FloatRange(0, min_open=True), default=None,
               help="Repeatability ball radius R in the null shape's units [default: 5, as the paper].")
 @click.option("--radius-fraction", type=click.FloatRange(0, 1, min_open=True), default=None,
@@ -24,32 +28,49 @@ import click
 @click.option("--ball", type=click.Choice(["null", "shape"]), default=None,
               help="Where rep(X,Y) measures its balls: on the null shape through the ground truth (default), "
                    "or on the transformed shape with R times its known scale.")
-@click.option("--metric", "metrics", multiple=True, help="Only these metrics (repeatable) [default: all registered].")
+@click.option("--metric", "metrics", multiple=True, help="Only these metrics (repeatable or comma-separated) [default: all registered].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out: keep every finished result, compute the rest.")
 @click.option("--retry-failed", is_flag=True, help="With --resume, also recompute the units that failed.")
-@click.option("--class", "classes", multiple=True, help="Only shapes of this transformation class (repeatable).")
-@click.option("--strength", "strengths", multiple=True, type=click.IntRange(1, 5), help="Only this strength (repeatable).")
-@click.option("--null", "nulls", multiple=True, help="Only transformed shapes of this null shape (repeatable).")
+@click.option("--class", "--classes", "classes", multiple=True, help="Only shapes of these transformation classes (repeatable or comma-separated).")
+@click.option("--strength", "--strengths", "strengths", multiple=True, help="Only these strengths 1-5 (repeatable or comma-separated).")
+@click.option("--null", "nulls", multiple=True, help="Only transformed shapes of these null shapes (repeatable or comma-separated).")
 @click.option("--plugin", "plugins", multiple=True, metavar="MODULE",
               help="Also load the plugin module MODULE (importable name), besides the installed ones.")
 @click.option("--format", "results_format", type=click.Choice(["csv", "parquet"]), default="csv", show_default=True,
               help="Format of the results table.")
 @click.option("--no-cache", is_flag=True, help="Keep no disk cache of the null shapes' geodesic fields.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def evaluate_command(detectors, descriptors, data, out, jobs, radius, radius_fraction, ball, metrics, resume,  # type: ignore[no-untyped-def]
-                     retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:
-    """Evaluate detectors (repeatability) and descriptors (descriptor distance) over a data set."""
-    from shrecbench.core.report.tables import MAIN_METRIC, average_points, failures, paper_table
-    from shrecbench.core.runner import evaluate
+def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radius, radius_fraction, ball, metrics,  # type: ignore[no-untyped-def]
+                     resume, retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:
+    """Evaluate detectors (repeatability) and descriptors (descriptor distance) over a data set.
 
-    frame = evaluate(
-        detectors=detectors, descriptors=descriptors, data=data, out=out, jobs=jobs, radius=radius,
-        radius_fraction=radius_fraction, ball=ball, metrics=list(metrics) or None, resume=resume,
-        retry_failed=retry_failed, classes=list(classes) or None, strengths=list(strengths) or None,
-        nulls=list(nulls) or None, plugins=plugins, cache=not no_cache, results_format=results_format,
-        progress=not no_progress,
-    )
+    Exit status: 0 when every unit passed, 1 when any failed (each is a row naming shape, setting
+    and error), 2 on an input or output error, 130 when interrupted (Ctrl-C or SIGTERM).
+    """
+    import signal
+
+    from shrecbench.core.report.tables import MAIN_METRIC, average_points, failures, paper_table
+    from shrecbench.core.runner import Interrupted, evaluate
+
+    from .options import sigterm_as_interrupt, split_ints, split_settings, split_values
+
+    previous = sigterm_as_interrupt()
+    try:
+        frame = evaluate(
+            detectors=split_settings(detectors), descriptors=split_settings(descriptors), data=data, out=out,
+            jobs=jobs, radius=radius, radius_fraction=radius_fraction, ball=ball,
+            metrics=split_values(metrics) or None, resume=resume, retry_failed=retry_failed,
+            classes=split_values(classes) or None, strengths=split_ints(strengths, "strength", 1, 5) or None,
+            nulls=split_values(nulls) or None, plugins=split_values(plugins), cache=not no_cache,
+            results_format=results_format, progress=not no_progress, unit_timeout=unit_timeout or None,
+        )
+    except Interrupted as exc:
+        click.echo(f"Error: {exc}", err=True)
+        raise SystemExit(130) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     click.secho(f"{'setting':<28} {'metric':<20} {'average':>8} {'points':>7} {'failed':>7}", bold=True)
+    total_failed = total_units = 0
     for setting in dict.fromkeys(frame["setting"]):
         rows = frame[frame["setting"] == setting]
         metric = MAIN_METRIC[rows["kind"].iloc[0]]
@@ -57,8 +78,15 @@ def evaluate_command(detectors, descriptors, data, out, jobs, radius, radius_fra
         points = average_points(frame, setting)
         shown = f"{average:8.2f}" if average == average else "       -"
         count = f"{points:7.0f}" if points == points else "      -"
-        click.echo(f"{setting:<28} {metric:<20} {shown} {count} {len(failures(frame, setting)):7d}")
+        failed = len(failures(frame, setting))
+        total_failed += failed
+        total_units += rows["shape"].nunique()
+        mark = "  (incomplete: averages over the shapes it finished)" if failed else ""
+        click.echo(f"{setting:<28} {metric:<20} {shown} {count} {failed:7d}{mark}")
     click.echo(f"results: {out}/results.{results_format}  (report: shrecbench report {out})")
+    if total_failed:
+        click.echo(f"{total_failed} of {total_units} units failed (see the status and error columns)", err=True)
+        raise SystemExit(1)
 
 
 @click.command("report")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -21,6 +21,7 @@ import numpy as np
 from .errors import DatasetError, ParameterError
 from .mesh import Mesh
 from .protocols import MethodOutput
+from .validate import check_descriptors, check_points
 
 if TYPE_CHECKING:
     from .context import ShapeContext
@@ -122,6 +123,8 @@ class RunConfig:
     """Extra plugin modules (importable names) to register besides the installed entry points."""
     threads: int | None = None
     """BLAS/OpenMP threads for the job (threadpoolctl); ``None`` leaves the process default."""
+    retry_failed: bool = False
+    """Recompute methods that failed on a null shape instead of reusing the stored failure."""
 
 
 @dataclass(frozen=True)
@@ -188,31 +191,40 @@ def unit_key(shape_hash: str, null_hash: str, identity: dict[str, Any], metrics:
 
 # -- execution ----------------------------------------------------------------------------------------
 
+_ANNOUNCER: list = []
+
+
+def set_announcer(announcer: "Callable[[tuple[str, str]], None] | None") -> None:
+    """Have :func:`announce` tell ``announcer`` each unit as it starts (an isolated worker's pipe)."""
+    _ANNOUNCER[:] = [] if announcer is None else [announcer]
+
+
+def announce(shape: str, setting: str) -> None:
+    """Say that the unit ``(shape, setting)`` starts now, so a crash or a time-out can name it."""
+    for announcer in _ANNOUNCER:
+        announcer((shape, setting))
+
 def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
     """A fresh registry of the installed plugins plus the importable modules ``plugins``."""
     import importlib
 
     from .registry import Registry
 
+    from .errors import PluginError
+
     registry = Registry.discover()
     for name in plugins:
-        registry.add_plugin(importlib.import_module(name), name)
+        try:
+            module = importlib.import_module(name)
+        except ImportError as exc:
+            raise PluginError(f"--plugin {name}: cannot import it ({exc})") from None
+        registry.add_plugin(module, name)
     return registry
 
 
 def _error_text(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
-
-
-def _check_points(points: Any, n: int, label: str) -> np.ndarray:
-    points = np.asarray(points)
-    if points.ndim != 1 or (points.size and not np.issubdtype(points.dtype, np.integer)):
-        raise ValueError(f"{label} must return a 1-D array of vertex indices, got {points.dtype} {points.shape}")
-    points = points.astype(np.int64)
-    if points.size and (points.min() < 0 or points.max() >= n):
-        raise ValueError(f"{label} returned vertex indices outside 0..{n - 1}")
-    return points
 
 
 class _Outputs:
@@ -238,23 +250,19 @@ class _Outputs:
         return value
 
     def _compute(self, spec: MethodSpec) -> MethodOutput:
-        label = f"{spec.kind} {spec.label!r}"
+        label = f"{spec.kind} {spec.label!r} on {self.mesh.name}"
         plugin = self.registry.create(spec.kind, spec.name, dict(spec.params))
         n = self.mesh.n_vertices
         if spec.kind == "detector":
-            return MethodOutput(points=_check_points(plugin.detect(self.mesh, self.ctx), n, label))
+            return MethodOutput(points=check_points(plugin.detect(self.mesh, self.ctx), n, label))
         if spec.detector is None:
-            values = np.asarray(plugin.describe(self.mesh, self.ctx, None), dtype=np.float64)
-            if values.ndim != 2 or values.shape[0] != n:
-                raise ValueError(f"{label} (dense) must return ({n}, d) values, got {values.shape}")
+            values = check_descriptors(plugin.describe(self.mesh, self.ctx, None), n, label + " (dense)")
             return MethodOutput(descriptors=values, dense=True)
         try:
             points = self.get(spec.detector).points
         except Exception as exc:
             raise RuntimeError(f"its detector {spec.detector.label!r} failed: {_error_text(exc)}") from exc
-        values = np.asarray(plugin.describe(self.mesh, self.ctx, points), dtype=np.float64)
-        if values.ndim != 2 or values.shape[0] != points.size:
-            raise ValueError(f"{label} must return ({points.size}, d) values, got {values.shape}")
+        values = check_descriptors(plugin.describe(self.mesh, self.ctx, points), points.size, label)
         return MethodOutput(points=points, descriptors=values)
 
 
@@ -293,9 +301,11 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
         metrics = _metrics(config, registry)
         done: dict[str, Any] = {"null": job.null, "computed": [], "failed": []}
         for spec in _ordered(job.methods):
+            announce(job.null, spec.label)
             key = null_key(null_hash, method_identity(spec, registry))
-            if store.has_null(job.null, spec.label, key):
-                output, error = store.read_null(job.null, spec.label, key)
+            stored = store.load_null(job.null, spec.label, key)
+            if stored is not None and not (config.retry_failed and stored[0] is None):
+                output, error = stored
             else:
                 try:
                     output, error = outputs.get(spec), ""
@@ -351,6 +361,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
         except Exception as exc:
             load_error = f"could not load the shape: {_error_text(exc)}"
         for spec, key in zip(job.methods, job.keys):
+            announce(entry.id, spec.label)
             start = time.perf_counter()
             identity = method_identity(spec, registry)
             applicable = [(m, metric, mid) for m, metric, mid in metrics if applies(metric, spec.kind)]

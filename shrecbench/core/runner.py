@@ -23,9 +23,17 @@ from typing import Any
 
 import pandas as pd
 
-from .dataset import CLASSES, MANIFEST, Dataset
+from .dataset import CLASSES, MANIFEST, STRENGTHS, Dataset
 from .errors import DatasetError, ParameterError, PluginError, ShrecbenchError
-from .executors import InlineExecutor, process_executor, threads_per_worker, worker_environment
+from .executors import (
+    DEFAULT_UNIT_TIMEOUT,
+    InlineExecutor,
+    IsolatedExecutor,
+    WorkerDied,
+    process_executor,
+    threads_per_worker,
+    worker_environment,
+)
 from .jobs import (
     MethodSpec,
     MetricSpec,
@@ -113,6 +121,13 @@ def generate_from_meshes(
 
     log.warning("%s holds plain meshes: generating a data set from them into %s", source, target)
     report = generate_dataset(source, target, classes=classes, strengths=strengths, jobs=jobs)
+    unreadable = [(name, error) for name, error in report.failed if "." in name and Path(name).suffix]
+    unreadable = [(name, error) for name, error in unreadable if (source / name).is_file()]
+    if unreadable:
+        raise DatasetError(f"{len(unreadable)} meshes in {source} cannot be used, first: {unreadable[0][1]}")
+    if report.failed and not report.generated and not report.skipped:
+        raise DatasetError(f"no shape could be generated from {source} (first failure: {report.failed[0][0]}: "
+                           f"{report.failed[0][1]})")
     if report.failed:
         log.warning("%d shapes could not be generated (first: %s: %s)", len(report.failed), *report.failed[0])
     return target
@@ -209,7 +224,11 @@ def plan(
 
 
 def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
-    """Run the plan's jobs: each null's shapes as soon as its null job is done; a progress bar over shapes."""
+    """Run the plan's jobs: each null's shapes as soon as its null job is done; a progress bar over shapes.
+
+    A job whose worker died (:class:`WorkerDied`: a native crash, the OOM killer, a unit past the
+    time limit) becomes a failure of the unit it was computing; its remaining units are resubmitted.
+    """
     from tqdm.auto import tqdm
 
     by_null: dict[str, list[ShapeJob]] = {}
@@ -232,6 +251,11 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
                                 log.warning("on the null shape %s, failed: %s", job.null, ", ".join(summary["failed"]))
                         except BrokenProcessPool:
                             raise
+                        except WorkerDied as exc:
+                            again = _null_crashed(job, plan_, exc)
+                            if again is not None:
+                                pending[executor.submit(run_null_job, again)] = again
+                                continue
                         except Exception as exc:  # its shapes will report the missing null outputs
                             log.error("null shape %s: %s: %s", job.null, type(exc).__name__, exc)
                         for shape_job in by_null.get(job.null, []):
@@ -241,6 +265,13 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
                             records = future.result()
                         except BrokenProcessPool:
                             raise
+                        except WorkerDied as exc:
+                            records, rest = _shape_crashed(job, plan_, exc)
+                            failed += len(records)
+                            if rest is not None:
+                                pending[executor.submit(run_shape_job, rest)] = rest
+                                continue
+                            records = []
                         except Exception as exc:
                             records = _record_job_failure(job, plan_, exc)
                         failed += sum(r["status"] != "ok" for r in records)
@@ -256,33 +287,97 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
             raise
 
 
-def _record_job_failure(job: ShapeJob, plan_: Plan, exc: BaseException) -> list[dict[str, Any]]:
-    """Failure records for the units of a job that raised outside any plugin call (not expected)."""
-    from .jobs import method_name
+def _crashed_index(methods: Sequence[MethodSpec], where: str, exc: WorkerDied) -> int:
+    """Which of ``methods`` the dead worker was computing (the announced one, else the first)."""
+    if exc.unit is not None and exc.unit[0] == where:
+        for i, spec in enumerate(methods):
+            if spec.label == exc.unit[1]:
+                return i
+    return 0
+
+
+def _null_crashed(job: NullJob, plan_: Plan, exc: WorkerDied) -> NullJob | None:
+    """Store the crash as the failure of the method it hit on the null shape; the job to run again."""
+    from dataclasses import replace
+
+    from .jobs import _ordered, null_key
 
     registry = build_registry(job.config.plugins)
     store = ResultsStore(job.config.store)
+    ordered = _ordered(job.methods)
+    spec = ordered[_crashed_index(ordered, job.null, exc)]
+    key = null_key(plan_.dataset.nulls[job.null].hash, method_identity(spec, registry))
+    stored = store.load_null(job.null, spec.label, key)
+    if stored is not None and stored[0] is None:
+        log.error("null shape %s: %s", job.null, exc)
+        return None  # already a failure: nothing more to learn by running it again
+    store.write_null(job.null, spec.label, key, None, f"WorkerDied: {exc.reason}")
+    log.error("null shape %s, %s: %s", job.null, spec.label, exc.reason)
+    return NullJob(replace(job.config, retry_failed=False), job.null, job.methods)
+
+
+def _shape_crashed(job: ShapeJob, plan_: Plan, exc: WorkerDied) -> tuple[list[dict[str, Any]], ShapeJob | None]:
+    """The failure record of the unit the dead worker was computing, and a job for the units after it."""
+    index = _crashed_index(job.methods, job.shape, exc)
+    spec, key = job.methods[index], job.keys[index]
+    record = _failure_record(job, plan_, spec, key, f"WorkerDied: {exc.reason}")
+    ResultsStore(job.config.store).write_unit(record)
+    log.error("%s on %s: %s", spec.label, job.shape, exc.reason)
+    rest = ShapeJob(job.config, job.shape, job.methods[index + 1:], job.keys[index + 1:])
+    return [record], (rest if rest.methods else None)
+
+
+def _failure_record(job: ShapeJob, plan_: Plan, spec: MethodSpec, key: str, error: str) -> dict[str, Any]:
+    """The record of a unit that failed outside the job's own error handling (NaN for each of its metrics)."""
+    from .jobs import _metrics, applies, method_name
+
+    registry = build_registry(job.config.plugins)
+    metrics = {m.name: {"params": mid["params"], "version": mid["version"], "values": {m.name: float("nan")}}
+               for m, metric, mid in _metrics(job.config, registry) if applies(metric, spec.kind)}
     entry = next(s for s in plan_.dataset.shapes if s.id == job.shape)
+    identity = method_identity(spec, registry)
+    return {
+        "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
+        "strength": entry.strength, "kind": spec.kind, "method": method_name(spec, registry),
+        "setting": spec.label, "detector": spec.detector.label if spec.detector else "",
+        "version": identity["version"], "distribution": identity["distribution"], "params": identity["params"],
+        "status": "failed", "error": error, "metrics": metrics, "seconds": None,
+    }
+
+
+def _record_job_failure(job: ShapeJob, plan_: Plan, exc: BaseException) -> list[dict[str, Any]]:
+    """Failure records for the units of a job that raised outside any plugin call (not expected)."""
+    store = ResultsStore(job.config.store)
     records = []
     for spec, key in zip(job.methods, job.keys):
-        if store.read_unit(entry.id, spec.label, key) is not None:
+        if store.read_unit(job.shape, spec.label, key) is not None:
             continue
-        record = {
-            "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
-            "strength": entry.strength, "kind": spec.kind, "method": method_name(spec, registry),
-            "setting": spec.label, "detector": spec.detector.label if spec.detector else "", "status": "failed",
-            "error": f"{type(exc).__name__}: {exc}", "metrics": {}, "seconds": None,
-        }
+        record = _failure_record(job, plan_, spec, key, f"{type(exc).__name__}: {exc}")
         store.write_unit(record)
         records.append(record)
     return records
 
 
-def collect(plan_: Plan) -> pd.DataFrame:
-    """The tidy table of the plan's units, read from the store, in the paper's order."""
+def collect(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None = None) -> pd.DataFrame:
+    """The tidy table of the plan's units and of ``earlier`` runs' units of other settings, in the paper's order."""
     store = ResultsStore(plan_.config.store)
-    records = [r for u in plan_.units if (r := store.read_unit(u.shape, u.setting, u.key)) is not None]
+    wanted = [(u.shape, u.setting, u.key) for u in plan_.units]
+    mine = {u.setting for u in plan_.units}
+    for setting, units in (earlier or {}).items():
+        if setting not in mine:
+            wanted += [(shape, setting, key) for shape, key in units]
+    records = [r for shape, setting, key in wanted if (r := store.read_unit(shape, setting, key)) is not None]
     return sort_frame(records_to_frame(records))
+
+
+def table_index(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None = None) -> dict[str, list[list[str]]]:
+    """What :func:`collect` puts in the table, for ``run.json``: per setting, its ``[shape, key]`` units."""
+    index: dict[str, list[list[str]]] = {}
+    for unit in plan_.units:
+        index.setdefault(unit.setting, []).append([unit.shape, unit.key])
+    for setting, units in (earlier or {}).items():
+        index.setdefault(setting, [list(u) for u in units])
+    return index
 
 
 def sort_frame(frame: pd.DataFrame) -> pd.DataFrame:
@@ -293,6 +388,15 @@ def sort_frame(frame: pd.DataFrame) -> pd.DataFrame:
                          _k=frame["kind"].map({"detector": 0, "descriptor": 1}).fillna(2))
     keyed = keyed.sort_values(["null", "_c", "class", "strength", "_k", "setting", "metric"], kind="stable")
     return keyed.drop(columns=["_c", "_k"]).reset_index(drop=True)
+
+
+class Interrupted(ShrecbenchError):
+    """The run was interrupted (Ctrl-C or SIGTERM); what finished is stored and in the table."""
+
+    def __init__(self, out: Path, finished: int, total: int):
+        self.out, self.finished, self.total = out, finished, total
+        super().__init__(f"interrupted: {finished} of {total} units are finished and stored in {out} "
+                         "(results table written); run the same command with --resume to compute the rest")
 
 
 def evaluate(
@@ -317,54 +421,104 @@ def evaluate(
     progress: bool = True,
     executor: Executor | None = None,
     threads: int | None = None,
+    isolate: bool = True,
+    unit_timeout: float | None = DEFAULT_UNIT_TIMEOUT,
 ) -> pd.DataFrame:
     """Evaluate detectors and descriptors over a data set; returns the tidy results table.
 
     ``detectors``/``descriptors`` are settings such as ``"H1"``, ``"fps:count=50"`` or
     ``"SI@fps"`` (a sparse descriptor on another detector's points). ``data`` is a data set
-    directory (default: the embedded data set). Results go to the store ``out``; with
-    ``resume`` the units already there are kept and only the others computed. ``jobs`` local
+    directory (default: the embedded data set). Results go to the store ``out`` (locked while
+    the run writes); with ``resume`` the units already there are kept and only the others
+    computed, and the table keeps the other settings of earlier runs into ``out``. ``jobs``
     worker processes share the shapes (each limited to ``threads`` BLAS threads, by default the
-    cores divided by ``jobs``); ``executor`` replaces the local pool (any
-    :class:`concurrent.futures.Executor`). ``cache`` is the null shapes' disk cache (``True``:
-    ``out/cache``; ``None``/``False``: none, so each shape recomputes the shared fields).
+    cores divided by ``jobs``). With ``isolate`` (the default) they are isolated workers: a
+    native crash or a unit running past ``unit_timeout`` seconds becomes that unit's failure row
+    and the run goes on; ``isolate=False`` with ``jobs=1`` runs in this process. ``executor``
+    replaces the local workers (any :class:`concurrent.futures.Executor`). ``cache`` is the null
+    shapes' disk cache (``True``: ``out/cache``; ``None``/``False``: none). A ``KeyboardInterrupt``
+    (or SIGTERM turned into one by the CLI) stops the workers, writes the table of what finished
+    and raises :class:`Interrupted`.
     """
+    import sys
+
     if jobs < 1:
         raise ParameterError(f"jobs must be at least 1; got {jobs}")
+    if unit_timeout is not None and unit_timeout < 0:
+        raise ParameterError(f"unit_timeout must be positive (or 0 for none); got {unit_timeout}")
     registry = build_registry(tuple(plugins))
     specs = method_specs(registry, detectors, descriptors)
     if not specs:
         raise ParameterError("nothing to evaluate: give at least one detector or descriptor")
     metric_list = metric_specs(registry, metrics, {"radius": radius, "radius_fraction": radius_fraction, "ball": ball})
+    check_names("class", classes, sorted(set(CLASSES) | set(registry.names("transformation"))))
+    if strengths is not None:
+        check_names("strength", [str(s) for s in strengths], [str(s) for s in STRENGTHS])
     out = Path(out)
     store = ResultsStore(out)
     if not resume and any((out / "units").glob("*/*.json")):
         raise ShrecbenchError(f"{out} already holds results: pass --resume to continue that run, or choose another --out")
-    root = resolve_dataset(data, out, classes, strengths, jobs).resolve()
-    dataset = Dataset.open(root)
-    cache_dir = str(out.resolve() / "cache") if cache is True else (str(cache) if cache else None)
-    pool = executor is None and jobs > 1
-    if pool and threads is None:
-        threads = threads_per_worker(jobs)
-    config = RunConfig(str(root), str(out.resolve()), tuple(specs), tuple(metric_list), cache_dir, cache_shapes,
-                       tuple(plugins), threads)
-    the_plan = plan(registry, config, dataset, classes, strengths, nulls, retry_failed)
-    store.write_run({
-        "format": FORMAT, "dataset": str(root), "methods": [s.label for s in specs],
-        "metrics": [metric_identity(m, registry) for m in metric_list],
-        "selection": {"classes": classes, "strengths": strengths, "nulls": nulls},
-        "results": f"results.{results_format}", "units": len(the_plan.units),
-    })
-    log.info("%d units, %d to compute in %d shape jobs", len(the_plan.units),
-             sum(len(j.methods) for j in the_plan.shape_jobs), len(the_plan.shape_jobs))
-    if the_plan.shape_jobs:
-        with contextlib.ExitStack() as stack:
-            if pool:
-                stack.enter_context(worker_environment(threads or 1))
-                runner = stack.enter_context(process_executor(jobs, threads))
-            else:
-                runner = executor or InlineExecutor()
-            execute(the_plan, runner, progress)
-    frame = collect(the_plan)
-    store.write_table(frame, results_format)
+    with store.lock(" ".join(["shrecbench", *sys.argv[1:]]) if sys.argv and "shrecbench" in sys.argv[0] else "evaluate"):
+        root = resolve_dataset(data, out, classes, strengths, jobs).resolve()
+        dataset = Dataset.open(root)
+        check_names("class", classes, sorted({s.klass for s in dataset.shapes}), f"in the data set {root}")
+        check_names("null shape", nulls, sorted(dataset.nulls), f"in the data set {root}")
+        previous = store.read_run() or {}
+        earlier = store.table_units() if resume else {}
+        if resume and previous.get("dataset") and previous["dataset"] != str(root) and earlier:
+            raise ShrecbenchError(f"{out} holds results on the data set {previous['dataset']}, not {root}: "
+                                  "choose another --out to evaluate another data set")
+        cache_dir = str(out.resolve() / "cache") if cache is True else (str(cache) if cache else None)
+        workers = executor is None and (jobs > 1 or isolate)
+        if workers and threads is None:
+            threads = threads_per_worker(jobs)
+        config = RunConfig(str(root), str(out.resolve()), tuple(specs), tuple(metric_list), cache_dir, cache_shapes,
+                           tuple(plugins), threads, retry_failed)
+        the_plan = plan(registry, config, dataset, classes, strengths, nulls, retry_failed)
+        run = {
+            "format": FORMAT, "dataset": str(root), "methods": [s.label for s in specs],
+            "metrics": [metric_identity(m, registry) for m in metric_list],
+            "selection": {"classes": classes, "strengths": strengths, "nulls": nulls},
+            "results": f"results.{results_format}", "units": len(the_plan.units),
+            "table": table_index(the_plan, earlier),
+        }
+        store.write_run(run)
+        log.info("%d units, %d to compute in %d shape jobs", len(the_plan.units),
+                 sum(len(j.methods) for j in the_plan.shape_jobs), len(the_plan.shape_jobs))
+        interrupted = False
+        if the_plan.shape_jobs:
+            with contextlib.ExitStack() as stack:
+                if workers:
+                    stack.enter_context(worker_environment(threads or 1))
+                    if isolate:
+                        runner = IsolatedExecutor(jobs, threads, unit_timeout)
+                        stack.callback(runner.shutdown)
+                    else:
+                        runner = stack.enter_context(process_executor(jobs, threads))
+                else:
+                    runner = executor or InlineExecutor()
+                try:
+                    execute(the_plan, runner, progress)
+                except KeyboardInterrupt:
+                    interrupted = True
+        frame = collect(the_plan, earlier)
+        store.write_table(frame, results_format)
+        if interrupted:
+            finished = sum(store.read_unit(u.shape, u.setting, u.key) is not None for u in the_plan.units)
+            raise Interrupted(out, finished, len(the_plan.units))
     return frame
+
+
+def check_names(what: str, given: Sequence[str] | None, known: Sequence[str], where: str = "") -> None:
+    """Raise :class:`ParameterError` naming each of ``given`` not in ``known``, with close suggestions."""
+    import difflib
+
+    unknown = [g for g in (given or []) if g not in known]
+    if not unknown:
+        return
+    parts = []
+    for name in unknown:
+        close = difflib.get_close_matches(str(name), [str(k) for k in known], n=3, cutoff=0.5)
+        parts.append(f"{name!r}" + (f" (did you mean {' or '.join(repr(c) for c in close)}?)" if close else ""))
+    suffix = f" {where}" if where else ""
+    raise ParameterError(f"unknown {what} {', '.join(parts)}{suffix}; known: {', '.join(map(str, known))}")

@@ -17,6 +17,7 @@ versions), so changing any of them recomputes instead of reusing a stale result.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import logging
@@ -29,6 +30,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .errors import ShrecbenchError
 from .io import atomic_write_bytes
 from .protocols import MethodOutput
 
@@ -42,6 +44,18 @@ COLUMNS = [
     "metric_params", "metric_version",
 ]
 """Columns of the tidy results table, in order."""
+
+REQUIRED = {"format", "key", "shape", "null", "class", "strength", "kind", "method", "setting", "status"}
+"""Fields every stored unit record has (a file without them is corrupt, hence a miss)."""
+
+
+class StoreLocked(ShrecbenchError):
+    """Another run holds the results directory."""
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"
 
 
 def slug(text: str) -> str:
@@ -102,8 +116,11 @@ class ResultsStore:
             return None
         try:
             record = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            log.warning("unreadable result %s (%s); it will be recomputed", path, exc)
+            if not isinstance(record, dict) or not isinstance(record.get("metrics", {}), dict) \
+                    or not REQUIRED <= record.keys():
+                raise ValueError("not a unit record")
+        except (OSError, ValueError) as exc:
+            log.warning("unreadable result %s (%s); it will be recomputed", path, _first_line(exc))
             return None
         return record if record.get("key") == key and record.get("format") == FORMAT else None
 
@@ -121,7 +138,7 @@ class ResultsStore:
         return self.root / "null" / slug(null) / f"{slug(setting)}-{key[:20]}.npz"
 
     def has_null(self, null: str, setting: str, key: str) -> bool:
-        return self.null_path(null, setting, key).exists()
+        return self.load_null(null, setting, key) is not None
 
     def write_null(self, null: str, setting: str, key: str, output: MethodOutput | None, error: str = "") -> None:
         """Store a method's output on a null shape, or the error it raised there."""
@@ -137,21 +154,76 @@ class ResultsStore:
         np.savez(buffer, **arrays)
         atomic_write_bytes(self.null_path(null, setting, key), buffer.getvalue())
 
-    def read_null(self, null: str, setting: str, key: str) -> tuple[MethodOutput | None, str]:
-        """``(output, "")``, or ``(None, error)`` if the method failed on the null shape (or nothing is stored)."""
+    def load_null(self, null: str, setting: str, key: str) -> tuple[MethodOutput | None, str] | None:
+        """``(output, "")`` or ``(None, error it raised)``; ``None`` if nothing intact is stored (a miss).
+
+        An unreadable file (truncated, foreign, for another key) is a miss with a warning, so it
+        is recomputed rather than failing every unit of that method.
+        """
         path = self.null_path(null, setting, key)
+        if not path.exists():
+            return None
         try:
             with np.load(path, allow_pickle=False) as data:
                 meta = json.loads(bytes(data["meta"]).decode())
                 points = data["points"] if "points" in data.files else None
                 descriptors = data["descriptors"] if "descriptors" in data.files else None
-        except (OSError, KeyError, ValueError) as exc:
-            return None, f"no output stored on the null shape {null!r} ({exc})"
-        if meta.get("key") != key:
-            return None, f"the output stored on the null shape {null!r} is for another setting"
+            if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("key") != key:
+                raise ValueError("written for another setting or format")
+        except Exception as exc:  # noqa: BLE001 - any unreadable file is a miss, never a crash
+            log.warning("unreadable null-shape output %s (%s); it will be recomputed", path, _first_line(exc))
+            return None
         if meta.get("error"):
-            return None, meta["error"]
+            return None, str(meta["error"])
         return MethodOutput(points=points, descriptors=descriptors, dense=bool(meta.get("dense"))), ""
+
+    def read_null(self, null: str, setting: str, key: str) -> tuple[MethodOutput | None, str]:
+        """``(output, "")``, or ``(None, error)`` if the method failed on the null shape (or nothing is stored)."""
+        stored = self.load_null(null, setting, key)
+        if stored is None:
+            return None, f"no intact output stored on the null shape {null!r}"
+        return stored
+
+    # -- the lock ------------------------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def lock(self, command: str = "") -> Iterator[None]:
+        """Hold ``OUT/.lock`` while a run writes here; a second run gets a :class:`StoreLocked` naming the holder."""
+        import fcntl
+        import socket
+        import time
+
+        self.root.mkdir(parents=True, exist_ok=True)
+        path = self.root / ".lock"
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.read(fd, 4096).decode(errors="replace").strip() or "another process"
+                raise StoreLocked(f"{self.root} is in use by {holder}; wait for it to finish or choose another --out") from None
+            started = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime())
+            text = f"pid {os.getpid()} on {socket.gethostname()} ({command or 'shrecbench'}, since {started})"
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, text.encode(), 0)
+            try:
+                yield
+            finally:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(fd, 0)
+        finally:
+            os.close(fd)
+
+    # -- which units the table holds -----------------------------------------------------------------
+
+    def table_units(self) -> dict[str, list[tuple[str, str]]]:
+        """Per setting, the ``(shape, key)`` units the last table held (from ``run.json``)."""
+        run = self.read_run() or {}
+        table = run.get("table") or {}
+        try:
+            return {str(s): [(str(a), str(b)) for a, b in units] for s, units in table.items()}
+        except (TypeError, ValueError, AttributeError):
+            return {}
 
     # -- the table ---------------------------------------------------------------------------------
 

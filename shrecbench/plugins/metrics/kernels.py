@@ -63,11 +63,18 @@ def combine_directions(shape_to_null: float, null_to_shape: float) -> float:
 # -- descriptor distance ---------------------------------------------------------------------------
 
 def normalized_l2(f: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """Row-wise ``||f - g|| / (||f|| + ||g||)`` in ``[0, 1]``; ``0`` where both rows are zero."""
+    """Row-wise ``||f - g|| / (||f|| + ||g||)`` in ``[0, 1]``; ``0`` where both rows are zero.
+
+    Raises ``ValueError`` on NaN or infinite values (a NaN row would otherwise score a perfect 0).
+    """
     f = np.asarray(f, dtype=np.float64)
     g = np.asarray(g, dtype=np.float64)
     if f.shape != g.shape:
         raise ValueError(f"descriptor arrays differ in shape: {f.shape} and {g.shape}")
+    for name, values in (("transformed shape's", f), ("null shape's", g)):
+        if not np.isfinite(values).all():
+            bad = int((~np.isfinite(values)).any(axis=tuple(range(1, values.ndim))).sum()) if values.ndim > 1 else 0
+            raise ValueError(f"the {name} descriptors hold NaN or infinite values ({bad} rows)")
     f = f.reshape(f.shape[0], -1)
     g = g.reshape(g.shape[0], -1)
     numerator = np.linalg.norm(f - g, axis=1)
