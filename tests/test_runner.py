@@ -154,7 +154,8 @@ def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch):
 
     monkeypatch.setattr(context.Geodesic, "compute", counting)
     data = sphere_dataset(tmp_path / "data", strengths=(1, 2, 3))
-    evaluate(["every"], ["coords"], data=data, out=tmp_path / "out", plugins=["sbtestplug"], progress=False)
+    evaluate(["every"], ["coords"], data=data, out=tmp_path / "out", plugins=["sbtestplug"], progress=False,
+             isolate=False)  # counted in this process
     assert sbtestplug.CALLS.count("ball") == 1  # detection on the null shape: once, not once per shape
     assert len(sbtestplug.CALLS) == 1 + 9
     null_points = tuple(range(0, icosphere(3).n_vertices, 7))

@@ -23,14 +23,17 @@ import json
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import DatasetError
+from .errors import DatasetError, MeshError
 from .io import atomic_write_bytes, read_mesh, write_mesh
 from .mesh import Mesh
 from .protocols import Correspondence
+
+if TYPE_CHECKING:
+    from .protocols import TransformedShape
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
@@ -130,20 +133,80 @@ class Dataset:
         return self.root / entry.file
 
     def load_null(self, null: str) -> Mesh:
+        """The null shape, checked against the manifest's hash (a mismatch is a :class:`DatasetError`)."""
         if null not in self.nulls:
             raise DatasetError(f"{self.root}: no null shape {null!r}; have {', '.join(self.nulls)}")
-        return read_mesh(self.null_path(null), name=null, report=False)
+        entry = self.nulls[null]
+        path = self.null_path(null)
+        try:
+            mesh = read_mesh(path, name=null, report=False)
+        except MeshError as exc:
+            problem = exc.problem
+        else:
+            if not entry.hash or mesh.content_hash == entry.hash:
+                return mesh
+            problem = "its content differs from the manifest's hash (the file was altered)"
+        source = f" from {entry.source}" if entry.source else ""
+        raise DatasetError(f"{path}: {problem}; a null shape cannot be rebuilt from the data set: run "
+                           f"'shrecbench dataset generate' again{source} into {self.root}")
 
     def load_shape(self, entry: ShapeEntry) -> Mesh:
-        return read_mesh(self.shape_path(entry), name=entry.id, report=False)
+        """A transformed shape, checked against the manifest's hash; a damaged one is regenerated (with a warning)."""
+        path = self.shape_path(entry)
+        try:
+            mesh = read_mesh(path, name=entry.id, report=False)
+        except MeshError as exc:
+            problem = exc.problem
+        else:
+            if not entry.hash or mesh.content_hash == entry.hash:
+                return mesh
+            problem = "its content differs from the manifest's hash (the file was altered)"
+        return self.regenerate(entry, problem).mesh
 
     def load_correspondence(self, entry: ShapeEntry) -> Correspondence:
         path = self.root / entry.correspondence
         try:
             with np.load(path, allow_pickle=False) as data:
-                return Correspondence(data["to_null"], data["from_null"])
-        except (OSError, KeyError, ValueError) as exc:
-            raise DatasetError(f"{path}: unreadable correspondence ({exc})") from None
+                corr = Correspondence(data["to_null"], data["from_null"])
+            if entry.n_vertices and corr.to_null.shape[0] != entry.n_vertices:
+                raise ValueError(f"{corr.to_null.shape[0]} rows for {entry.n_vertices} vertices")
+            return corr
+        except Exception as exc:  # noqa: BLE001 - truncated, foreign or inconsistent: rebuild it
+            problem = f"unreadable correspondence ({type(exc).__name__}: {exc})"
+        return self.regenerate(entry, problem).correspondence
+
+    def regenerate(self, entry: ShapeEntry, problem: str) -> "TransformedShape":
+        """Rebuild a damaged shape from its null shape, class, strength, seed and parameters, and rewrite its files.
+
+        The rebuilt mesh must have the manifest's hash (else a :class:`DatasetError` says to
+        regenerate the data set: e.g. the class used other poses, or its version changed).
+        """
+        import logging
+
+        from .context import ShapeContext
+
+        log = logging.getLogger(__name__)
+        path = self.shape_path(entry)
+        hint = f"{path}: {problem}; run 'shrecbench dataset generate' again into {self.root} to rebuild it"
+        try:
+            from .registry import default_registry
+
+            null = self.load_null(entry.null)
+            name = entry.plugin.get("name", entry.klass) if isinstance(entry.plugin, dict) else entry.klass
+            transformation = default_registry().create("transformation", name, dict(entry.params))
+            result = transformation.apply(null, entry.strength, np.random.default_rng(entry.seed), ShapeContext(null), ())
+        except Exception as exc:  # noqa: BLE001 - cannot rebuild here: say how to
+            raise DatasetError(f"{hint} (rebuilding it here failed: {type(exc).__name__}: {exc})") from None
+        mesh = Mesh(result.mesh.vertices, result.mesh.faces, name=entry.id)
+        if entry.hash and mesh.content_hash != entry.hash:
+            raise DatasetError(f"{hint} (rebuilt here it differs from the original: other poses or another version)")
+        write_mesh(mesh, path)
+        atomic_write_bytes(self.root / entry.correspondence, _npz_bytes(to_null=result.correspondence.to_null,
+                                                                        from_null=result.correspondence.from_null))
+        log.warning("%s: %s; regenerated it (same hash as the manifest's)", path, problem)
+        from .protocols import TransformedShape
+
+        return TransformedShape(mesh, result.correspondence, dict(result.info))
 
     def select(
         self,
@@ -265,6 +328,15 @@ def write_shape_files(
     atomic_write_bytes(root / rel_corr, _npz_bytes(to_null=correspondence.to_null, from_null=correspondence.from_null))
     return ShapeEntry(shape_id, null, klass, strength, rel, rel_corr, int(seed), dict(plugin), _jsonable(params),
                       _jsonable(info), mesh.n_vertices, mesh.content_hash)
+
+
+def file_matches(path: str | os.PathLike[str], content_hash: str) -> bool:
+    """Whether the mesh file at ``path`` reads and has ``content_hash`` (no hash recorded: it only has to read)."""
+    try:
+        mesh = read_mesh(path, report=False)
+    except (MeshError, OSError):
+        return False
+    return not content_hash or mesh.content_hash == content_hash
 
 
 def _npz_bytes(**arrays: np.ndarray) -> bytes:

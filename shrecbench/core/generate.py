@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .context import ShapeContext
-from .dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, _jsonable, shape_seed, write_shape_files
+from .dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, file_matches, _jsonable, shape_seed, write_shape_files
 from .errors import DatasetError, ShrecbenchError
 from .io import is_mesh_file, read_mesh
 from .mesh import Mesh
@@ -155,7 +155,7 @@ def _is_complete(writer: DatasetWriter, entry: ShapeEntry | None, seed: int, plu
         return False
     if entry.plugin.get("version") != plugin.meta["version"] or entry.params != _jsonable(plugin.params):
         return False
-    return (writer.root / entry.file).exists() and (writer.root / entry.correspondence).exists()
+    return (writer.root / entry.correspondence).exists() and file_matches(writer.root / entry.file, entry.hash)
 
 
 @dataclass(frozen=True)

@@ -268,13 +268,36 @@ def records_to_frame(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
     return frame
 
 
+class ResultsTableError(ShrecbenchError):
+    """A file given as a results table is not one."""
+
+
 def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
-    """Read a results table written by :meth:`ResultsStore.write_table` (CSV or Parquet)."""
+    """Read a results table written by :meth:`ResultsStore.write_table` (CSV or Parquet).
+
+    A file that is not such a table (unparsable, or missing columns) is a :class:`ResultsTableError`
+    naming the file and what is missing.
+    """
     path = Path(path)
-    if path.suffix == ".parquet":
-        return pd.read_parquet(path)
-    frame = pd.read_csv(path, keep_default_na=False, na_values={"value": ["", "nan", "NaN"], "seconds": [""],
-                                                               "n_points": [""], "n_points_null": [""]})
-    for column in ("n_points", "n_points_null"):
-        frame[column] = pd.to_numeric(frame[column]).astype("Int64")
+    try:
+        if path.suffix == ".parquet":
+            frame = pd.read_parquet(path)
+        else:
+            frame = pd.read_csv(path, keep_default_na=False, na_values={
+                "value": ["", "nan", "NaN"], "seconds": [""], "n_points": [""], "n_points_null": [""]})
+    except OSError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - pandas/pyarrow raise many kinds
+        raise ResultsTableError(f"{path}: not a results table ({_first_line(exc)})") from None
+    missing = [c for c in COLUMNS if c not in frame.columns]
+    if missing:
+        raise ResultsTableError(f"{path}: not a shrecbench results table (no column {', '.join(missing[:4])}"
+                                f"{', ...' if len(missing) > 4 else ''})")
+    try:
+        for column in ("n_points", "n_points_null"):
+            frame[column] = pd.to_numeric(frame[column]).astype("Int64")
+        frame["strength"] = pd.to_numeric(frame["strength"]).astype(int)
+        frame["value"] = pd.to_numeric(frame["value"])
+    except (TypeError, ValueError) as exc:
+        raise ResultsTableError(f"{path}: a results table with malformed values ({_first_line(exc)})") from None
     return frame

@@ -124,7 +124,8 @@ def build(
             number += 1
             what = "feature detection" if kind == "detector" else "feature description"
             section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
-                                            "and strengths.", tables.winners_table(frame, settings, metric))
+                                            f"and strengths. {tables.winners_note(frame, settings)}",
+                                    tables.winners_table(frame, settings, metric))
         plot_path = figures / f"{kind}s-by-strength.png"
         plots.strength_plot(frame, settings, metric, plot_path,
                             title=("Repeatability" if kind == "detector" else "Descriptor distance") + " against strength (mean per strength)")

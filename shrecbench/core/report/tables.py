@@ -95,7 +95,8 @@ def caption(frame: pd.DataFrame, setting: str, number: int | None = None) -> str
     prefix = f"Table {number}: " if number is not None else ""
     points = average_points(frame, setting)
     failed = len(failures(frame, setting))
-    tail = f" {failed} shapes failed and are left out." if failed else ""
+    total = rows["shape"].nunique()
+    tail = f" Incomplete: {failed} of {total} shapes failed and are left out of its averages." if failed else ""
     if kind == "detector":
         return f"{prefix}Repeatability of {named}, in percent. Average number of detected points: {points:.0f}.{tail}"
     on = f" based on features detected by {detector}" if isinstance(detector, str) and detector else " (dense)"
@@ -104,23 +105,68 @@ def caption(frame: pd.DataFrame, setting: str, number: int | None = None) -> str
             f"corresponding points).{count}{tail}")
 
 
+INCOMPLETE = "*"
+"""Appended to a setting's name in a winners table when it failed on some shapes."""
+
+
+def incomplete(frame: pd.DataFrame, setting: str) -> bool:
+    """Whether ``setting`` failed on some of its shapes."""
+    return bool((frame.loc[frame["setting"] == setting, "status"] != "ok").any())
+
+
+def common_shapes(frame: pd.DataFrame, settings: list[str]) -> set[str]:
+    """The shapes every one of ``settings`` finished (status ok)."""
+    shapes: set[str] | None = None
+    for setting in settings:
+        rows = frame[frame["setting"] == setting]
+        done = set(rows["shape"]) - set(rows.loc[rows["status"] != "ok", "shape"])
+        shapes = done if shapes is None else shapes & done
+    return shapes or set()
+
+
 def winners_table(frame: pd.DataFrame, settings: list[str], metric: str | None = None) -> pd.DataFrame:
-    """Per cell, the best of ``settings`` (ties at the shown precision joined with '/'), like Tables 9 and 16."""
-    tables = {s: paper_table(frame, s, metric) for s in settings}
-    first = next(iter(tables.values()))
+    """Per cell, the best of ``settings`` (ties at the shown precision joined with '/'), like Tables 9 and 16.
+
+    Settings are compared on the same shapes: the shapes every ranked setting finished. A
+    setting that failed on some shapes is named with :data:`INCOMPLETE` appended; one that
+    finished no shape at all is not ranked.
+    """
     kind = frame.loc[frame["setting"] == settings[0], "kind"].iloc[0]
+    ranked = [s for s in settings if ((frame["setting"] == s) & (frame["status"] == "ok")).any()]
+    shapes = common_shapes(frame, ranked)
+    same = frame[frame["shape"].isin(shapes)]
+    columns = STRENGTH_COLUMNS
+    index = paper_table(frame, settings[0], metric).index
+    winners = pd.DataFrame("", index=index, columns=columns, dtype=object)
+    if not ranked or same.empty:
+        return winners
+    tables = {s: paper_table(same, s, metric) for s in ranked}
     style = style_of(metric or MAIN_METRIC[kind])
-    winners = pd.DataFrame(index=first.index, columns=first.columns, dtype=object)
-    for row in first.index:
-        for column in first.columns:
+    names = {s: s + (INCOMPLETE if incomplete(frame, s) else "") for s in ranked}
+    for row in index:
+        for column in columns:
             values = {s: t.loc[row, column] for s, t in tables.items() if row in t.index and np.isfinite(t.loc[row, column])}
             if not values:
-                winners.loc[row, column] = ""
                 continue
             rounded = {s: round(v, style.decimals) for s, v in values.items()}
             best = max(rounded.values()) if style.higher_is_better else min(rounded.values())
-            winners.loc[row, column] = "/".join(s for s in settings if rounded.get(s) == best)
+            winners.loc[row, column] = "/".join(names[s] for s in ranked if rounded.get(s) == best)
     return winners
+
+
+def winners_note(frame: pd.DataFrame, settings: list[str]) -> str:
+    """What the winners table compared: the common shapes, the incomplete and the unranked settings."""
+    ranked = [s for s in settings if ((frame["setting"] == s) & (frame["status"] == "ok")).any()]
+    shapes = common_shapes(frame, ranked)
+    total = frame.loc[frame["setting"].isin(settings), "shape"].nunique()
+    parts = [f"Compared on the {len(shapes)} of {total} shapes every ranked setting finished."]
+    partial = [s for s in ranked if incomplete(frame, s)]
+    if partial:
+        parts.append(f"{INCOMPLETE} incomplete (failed on some shapes): {', '.join(partial)}.")
+    unranked = [s for s in settings if s not in ranked]
+    if unranked:
+        parts.append(f"Not ranked (failed on every shape): {', '.join(unranked)}.")
+    return " ".join(parts)
 
 
 def formatted(table: pd.DataFrame, decimals: int = 2) -> pd.DataFrame:
