@@ -16,7 +16,9 @@ FIGURE_ORDER = ("isometry", "topology", "sampling", "localscale", "scale", "hole
 
 
 def _split(values: tuple[str, ...]) -> list[str]:
-    return [item.strip() for value in values for item in value.split(",") if item.strip()]
+    from .options import split_values
+
+    return split_values(values)
 
 
 def _class_params(items: tuple[str, ...]) -> dict[str, dict[str, str]]:
@@ -37,15 +39,16 @@ def dataset_group() -> None:
 @dataset_group.command("generate")
 @click.argument("null_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--classes", multiple=True, metavar="NAMES",
-              help=f"Transformation classes, comma-separated (default: all nine: {', '.join(CLASSES)}).")
-@click.option("--strengths", multiple=True, metavar="LIST", help="Strengths 1-5, comma-separated (default: all).")
+@click.option("--classes", "--class", "classes", multiple=True, metavar="NAMES",
+              help=f"Transformation classes, repeatable or comma-separated (default: all nine: {', '.join(CLASSES)}).")
+@click.option("--strengths", "--strength", "strengths", multiple=True, metavar="LIST",
+              help="Strengths 1-5, repeatable or comma-separated (default: all).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the whole data set.")
 @click.option("--null", "nulls", multiple=True, metavar="NAME",
-              help="Use only this null shape (repeatable); in its group of poses it is the null shape.")
+              help="Use only these null shapes (repeatable or comma-separated); in its group of poses each is the null shape.")
 @click.option("-p", "--param", "params", multiple=True, metavar="CLASS.NAME=VALUE",
               help="Override a transformation parameter, e.g. -p holes.radius=0.05 (see 'shrecbench list').")
-@click.option("-j", "--jobs", type=int, default=1, show_default=True, help="Worker processes.")
+@click.option("-j", "--jobs", type=click.IntRange(1), default=1, show_default=True, help="Worker processes.")
 @click.option("--force", is_flag=True, help="Regenerate shapes that are already complete.")
 @click.option("-q", "--quiet", is_flag=True, help="Print only the summary.")
 def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], strengths: tuple[str, ...], seed: int,
@@ -58,13 +61,17 @@ def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], st
     """
     from shrecbench.core.generate import generate_dataset
 
-    try:
-        strength_list = [int(s) for s in _split(strengths)] or None
-    except ValueError:
-        raise DatasetError(f"strengths must be integers 1-5, got {', '.join(strengths)}") from None
+    from shrecbench.core.registry import default_registry
+    from shrecbench.core.runner import check_names
+
+    from .options import split_ints
+
+    strength_list = split_ints(strengths, "strengths", 1, 5) or None
+    class_list = _split(classes) or None
+    check_names("class", class_list, sorted(set(CLASSES) | set(default_registry().names("transformation"))))
     report = generate_dataset(
-        null_dir, out_dir, classes=_split(classes) or None, strengths=strength_list, seed=seed,
-        nulls=list(nulls) or None, params=_class_params(params), jobs=jobs, force=force,
+        null_dir, out_dir, classes=class_list, strengths=strength_list, seed=seed,
+        nulls=_split(nulls) or None, params=_class_params(params), jobs=jobs, force=force,
         progress=None if quiet else click.echo,
     )
     click.echo(f"{len(report.generated)} shapes generated, {len(report.skipped)} already complete, "
@@ -73,6 +80,10 @@ def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], st
         click.echo("time by class: " + ", ".join(f"{k} {v:.1f} s" for k, v in report.seconds_by_class.items()))
     for shape_id, error in report.failed:
         click.echo(f"failed: {shape_id}: {error}", err=True)
+    unreadable = [name for name, _ in report.failed if (null_dir / name).is_file()]
+    if unreadable:  # an input error: the mesh files themselves
+        click.echo(f"Error: {len(unreadable)} meshes in {null_dir} cannot be used ({', '.join(unreadable[:5])})", err=True)
+        raise SystemExit(2)
     if report.failed:
         raise SystemExit(1)
 

@@ -336,8 +336,11 @@ def worker_main(read_fd: int, write_fd: int, parent: int, threads: int) -> None:
     import signal
     from multiprocessing.connection import Connection
 
+    import logging
+
     _die_with_parent(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides what an interrupt stops
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s: %(message)s")
     _init_worker(threads)
     inbox, outbox = Connection(read_fd, writable=False), Connection(write_fd, readable=False)
     from . import jobs

@@ -115,11 +115,11 @@ def _parse_off(raw: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
     width = len(vertex_text[: int(newlines[0]) if newlines.size else None].split())
     if width < 3:
         raise MeshError(path, f"vertex line 1 has {width} numbers, expected at least 3")
-    values = _numbers(vertex_text)
+    values = _numbers(vertex_text, path, "vertex")
     if values.size != n_vertices * width:
         raise MeshError(path, f"vertex lines do not all have {width} numbers (or hold non-numbers)")
     vertices = values.reshape(n_vertices, width)[:, :3]
-    numbers = _numbers(face_text)
+    numbers = _numbers(face_text, path, "face")
     if numbers.size >= 4 * n_faces and numbers.size % 4 == 0 and np.all(numbers[0 : 4 * n_faces : 4] == 3):
         faces = numbers[: 4 * n_faces].reshape(n_faces, 4)[:, 1:]
     else:
@@ -129,11 +129,21 @@ def _parse_off(raw: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces.astype(np.int64)
 
 
-def _numbers(text: str) -> np.ndarray:
-    """All whitespace-separated numbers of ``text``, parsed in C; parsing stops at a non-number."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        return np.fromstring(text, sep=" ")
+def _numbers(text: str, path: Path, what: str) -> np.ndarray:
+    """All whitespace-separated numbers of ``text``, parsed in C; a :class:`MeshError` naming the first non-number."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return np.fromstring(text, sep=" ")
+    except ValueError:
+        pass
+    for number, line in enumerate(text.splitlines(), 1):
+        for token in line.split():
+            try:
+                float(token)
+            except ValueError:
+                raise MeshError(path, f"{what} block line {number}: {token!r} is not a number") from None
+    raise MeshError(path, f"the {what} lines hold something that is not a number")
 
 
 def _parse_off_faces_slowly(face_text: str, n_faces: int, path: Path) -> np.ndarray:
@@ -142,7 +152,11 @@ def _parse_off_faces_slowly(face_text: str, n_faces: int, path: Path) -> np.ndar
     if len(rows) < n_faces:
         raise MeshError(path, f"OFF file ends after {len(rows)} of {n_faces} faces")
     for index, row in enumerate(rows[:n_faces]):
-        if int(float(row[0])) != 3:
+        try:
+            corners = int(float(row[0]))
+        except ValueError:
+            raise MeshError(path, f"face {index}: {row[0]!r} is not a number") from None
+        if corners != 3:
             raise MeshError(
                 path, f"non-triangle face: face {index} has {row[0]} vertices (only triangles are supported)"
             )
@@ -229,12 +243,32 @@ def _format_with_pymeshlab(mesh: Mesh, fmt: str) -> bytes:
         return local.read_bytes()
 
 
+def current_umask() -> int:
+    """The process's file-creation mask (read without changing it where the system allows)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write to a temporary file beside ``path``, flush it to disk, then rename it into place."""
+    """Write to a temporary file beside ``path``, flush it to disk, then rename it into place.
+
+    The file gets the mode a plain ``open`` would give it (``0666`` less the umask), not the
+    temporary file's private ``0600``, so data sets and results can be shared. A failed write
+    (a full disk, say) removes the temporary file and leaves ``path`` as it was.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~current_umask())
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()

@@ -1,11 +1,14 @@
 """Mesh checks: fatal problems raise :class:`MeshError`; survivable ones are reported.
 
 Fatal (a :class:`MeshError` naming the source): no vertices, no faces, arrays of the wrong
-shape, non-triangle faces, NaN or infinite coordinates, face indices out of range.
+shape, non-triangle faces, NaN or infinite coordinates, face indices out of range, zero total area.
 
 Reported, not fatal (:func:`inspect_mesh` returns a :class:`MeshReport`; readers log it as a
 warning): degenerate faces (repeated index or zero area), duplicate vertex positions,
-unreferenced vertices, several connected components, edges shared by more than two faces.
+unreferenced vertices, several connected components, edges shared by more than two faces,
+non-manifold vertices (two fans of faces meeting at one vertex), inconsistently oriented
+neighbouring faces (an edge both traverse the same way). Boundaries (edges of one face, counted in
+loops) are counted but not a problem: the holes classes make them on purpose.
 Geometry code copes with all of them: zero-area faces contribute nothing to Laplacians and
 areas, unreferenced vertices get zero mass (eigen-solvers regularize them, see
 :mod:`shrecbench.core.geometry.spectrum`), and exact geodesics refuse non-manifold edges
@@ -61,6 +64,10 @@ def check_arrays(vertices: object, faces: object, source: str | None) -> tuple[n
             f"face index out of range: face {row} is {f[row].tolist()} but there are "
             f"{v.shape[0]} vertices (valid indices 0..{v.shape[0] - 1})",
         )
+    doubled = np.linalg.norm(np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]), axis=1)
+    size = float(np.ptp(v, axis=0).max())
+    if not (doubled > 1e-14 * size * size).any():
+        raise MeshError(source, f"zero area: all {f.shape[0]} faces are degenerate (a surface needs area)")
     return v, f
 
 
@@ -83,6 +90,10 @@ class MeshReport:
     unreferenced_vertices: int = 0
     components: int = 1
     nonmanifold_edges: int = 0
+    nonmanifold_vertices: int = 0
+    boundary_edges: int = 0
+    boundary_loops: int = 0
+    flipped_edges: int = 0
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -115,6 +126,7 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, source: str | None = N
     labels = connected_components(graph, directed=False)[1]
     report.components = int(np.unique(labels[referenced]).size)
     report.nonmanifold_edges = int(nonmanifold_edges(faces).shape[0])
+    _topology(faces[~repeated], n, report)
     if report.degenerate_faces:
         report.notes.append(f"{report.degenerate_faces} degenerate faces (zero area)")
     if report.duplicate_vertices:
@@ -125,7 +137,47 @@ def inspect_mesh(vertices: np.ndarray, faces: np.ndarray, source: str | None = N
         report.notes.append(f"{report.components} connected components")
     if report.nonmanifold_edges:
         report.notes.append(f"{report.nonmanifold_edges} edges shared by more than two faces")
+    if report.nonmanifold_vertices:
+        report.notes.append(f"{report.nonmanifold_vertices} non-manifold vertices (several fans of faces meet there)")
+    if report.flipped_edges:
+        report.notes.append(f"inconsistent orientation: {report.flipped_edges} edges whose two faces traverse them "
+                            "the same way (flipped faces)")
     return report
+
+
+def _topology(faces: np.ndarray, n: int, report: MeshReport) -> None:
+    """Boundary edges and loops, flipped neighbours and non-manifold vertices (vectorized)."""
+    m = faces.shape[0]
+    if m == 0:
+        return
+    tails = faces.ravel()  # corner c = 3 f + i: edge from faces[f, i] to faces[f, i+1]
+    heads = faces[:, [1, 2, 0]].ravel()
+    low, high = np.minimum(tails, heads), np.maximum(tails, heads)
+    keys = low * n + high
+    order = np.argsort(keys, kind="stable")
+    unique, start, counts = np.unique(keys[order], return_index=True, return_counts=True)
+    boundary = counts == 1
+    report.boundary_edges = int(boundary.sum())
+    if report.boundary_edges:
+        b = unique[boundary]
+        graph = sp.coo_matrix((np.ones(b.size), (b // n, b % n)), shape=(n, n))
+        labels = connected_components(graph, directed=False)[1]
+        report.boundary_loops = int(np.unique(labels[np.concatenate([b // n, b % n])]).size)
+    pair = counts == 2
+    first, second = order[start[pair]], order[start[pair] + 1]
+    report.flipped_edges = int((tails[first] == tails[second]).sum())
+    # corners (f, vertex) joined across each manifold edge; a vertex with several groups is non-manifold
+    corner_of_tail = np.arange(3 * m)
+    corner_of_head = 3 * (corner_of_tail // 3) + (corner_of_tail % 3 + 1) % 3
+    low_corner = np.where(tails == low, corner_of_tail, corner_of_head)
+    high_corner = np.where(tails == low, corner_of_head, corner_of_tail)
+    rows = np.concatenate([low_corner[first], high_corner[first]])
+    cols = np.concatenate([low_corner[second], high_corner[second]])
+    graph = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(3 * m, 3 * m))
+    labels = connected_components(graph, directed=False)[1]
+    vertex_groups = np.unique(np.column_stack([tails, labels]), axis=0)
+    fans = np.bincount(vertex_groups[:, 0], minlength=n)
+    report.nonmanifold_vertices = int((fans > 1).sum())
 
 
 def remove_unreferenced(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
