@@ -61,6 +61,11 @@ BAD = textwrap.dedent('''
             return np.arange(0, mesh.n_vertices, 7)
 
 
+    class Hog:
+        def detect(self, mesh, ctx):
+            return np.ones(10**13, dtype=np.int64)  # 80 TB: numpy raises MemoryError at once
+
+
     class Flaky:
         def __init__(self, ok):
             self.ok = ok
@@ -85,6 +90,7 @@ BAD = textwrap.dedent('''
     def shrecbench_register_detectors(register):
         register("crash", Crash, summary="segfaults on meshes whose name holds ON", params=[Param("on", str, "noise", "")])
         register("hang", Hang, summary="sleeps an hour on meshes whose name holds ON", params=[Param("on", str, "noise", "")])
+        register("hog", Hog, summary="asks for 80 TB")
         register("flaky", Flaky, summary="fails on transformed shapes not named OK", params=[Param("ok", str, "isometry", "")])
 
 
@@ -214,6 +220,19 @@ def test_2_a_segfaulting_plugin_fails_its_units_only_and_resume_skips_them(tmp_p
                      progress=False)
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps  # nothing recomputed, the crash not retried
     pd.testing.assert_frame_equal(units(again)[["status", "error"]], table[["status", "error"]])
+
+
+def test_2_a_crash_on_the_null_shape_fails_that_method_everywhere_and_the_run_goes_on(tmp_path, bad):
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
+    frame = evaluate(["crash:on=ball", "hog", "random:count=10"], data=data, out=tmp_path / "out",
+                     plugins=["sbbadplug"], progress=False)
+    table = units(frame)
+    crashed = table.xs("crash:on=ball", level="setting")
+    assert (crashed["status"] == "failed").all() and len(crashed) == 2
+    assert all("null shape 'ball'" in e and "SIGSEGV" in e for e in crashed["error"])
+    hog = table.xs("hog", level="setting")
+    assert (hog["status"] == "failed").all() and all("MemoryError" in e for e in hog["error"])
+    assert (table.xs("random:count=10", level="setting")["status"] == "ok").all()
 
 
 def test_2_cli_exit_status_counts_failed_units(tmp_path, bad):

@@ -69,6 +69,9 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
         raise SystemExit(130) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
+    from shrecbench.core.store import ResultsStore
+
+    this_run = set((ResultsStore(out).read_run() or {}).get("methods", []))
     click.secho(f"{'setting':<28} {'metric':<20} {'average':>8} {'points':>7} {'failed':>7}", bold=True)
     total_failed = total_units = 0
     for setting in dict.fromkeys(frame["setting"]):
@@ -79,8 +82,9 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
         shown = f"{average:8.2f}" if average == average else "       -"
         count = f"{points:7.0f}" if points == points else "      -"
         failed = len(failures(frame, setting))
-        total_failed += failed
-        total_units += rows["shape"].nunique()
+        if setting in this_run:  # the exit status is about this run; earlier runs' settings are only shown
+            total_failed += failed
+            total_units += rows["shape"].nunique()
         mark = "  (incomplete: averages over the shapes it finished)" if failed else ""
         click.echo(f"{setting:<28} {metric:<20} {shown} {count} {failed:7d}{mark}")
     click.echo(f"results: {out}/results.{results_format}  (report: shrecbench report {out})")
