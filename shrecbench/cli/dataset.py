@@ -61,14 +61,10 @@ def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], st
     """
     from shrecbench.core.generate import generate_dataset
 
-    from shrecbench.core.registry import default_registry
-    from shrecbench.core.runner import check_names
-
     from .options import split_ints
 
     strength_list = split_ints(strengths, "strengths", 1, 5) or None
-    class_list = _split(classes) or None
-    check_names("class", class_list, sorted(set(CLASSES) | set(default_registry().names("transformation"))))
+    class_list = _split(classes) or None  # an unknown class: the registry's error, with suggestions
     report = generate_dataset(
         null_dir, out_dir, classes=class_list, strengths=strength_list, seed=seed,
         nulls=_split(nulls) or None, params=_class_params(params), jobs=jobs, force=force,
