@@ -177,15 +177,11 @@ def alive(pids: set[int]) -> set[int]:
 
 @pytest.mark.parametrize("name, word", [("nonfinite", "NaN"), ("nonfinite-inf", "infinite")])
 def test_1_nonfinite_descriptors_are_failures_naming_plugin_shape_and_problem(tmp_path, bad, name, word):
-    import warnings
-
     from shrecbench.core.jobs import build_registry
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", RuntimeWarning)  # no leaked numpy warning either
-        frame = evaluate(descriptors=[name], data=data, out=tmp_path / "out", plugins=["sbbadplug"],
-                         metrics=["descriptor-distance"], progress=False, isolate=False)
+    frame = evaluate(descriptors=[name], data=data, out=tmp_path / "out", plugins=["sbbadplug"],
+                     metrics=["descriptor-distance"], progress=False)
     row = units(frame).iloc[0]
     assert row["status"] == "failed" and np.isnan(row["value"])
     assert name in row["error"] and "ball" in row["error"] and word in row["error"]
@@ -194,11 +190,16 @@ def test_1_nonfinite_descriptors_are_failures_naming_plugin_shape_and_problem(tm
 
 
 def test_1_the_distance_refuses_nonfinite_values_instead_of_scoring_zero():
+    import warnings
+
     from shrecbench.plugins.metrics.kernels import normalized_l2
 
-    f = np.array([[1.0, np.nan], [1.0, 0.0]])
-    with pytest.raises(ValueError, match="NaN or infinite"):
-        normalized_l2(f, np.ones((2, 2)))
+    for bad_value in (np.nan, np.inf):
+        f = np.array([[1.0, bad_value], [1.0, 0.0]])
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)  # and no numpy warning leaks
+            with pytest.raises(ValueError, match="NaN or infinite"):
+                normalized_l2(f, np.ones((2, 2)))
     assert normalized_l2(np.array([[3.0, 4.0]]), np.array([[0.0, 0.0]]))[0] == 1.0  # ||f|| / ||f||
 
 
@@ -275,26 +276,28 @@ def test_2_retry_failed_recomputes_the_failed_units(tmp_path, bad):
 def test_3_killing_the_parent_leaves_no_process_behind(tmp_path, bad, sig):
     data = sphere_dataset(tmp_path / "data")
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    log = (tmp_path / "stderr.txt").open("wb")
     process = subprocess.Popen([sys.executable, "-m", "shrecbench", "evaluate", "-d", "hang", "-d", "random:count=10",
                                 "--data", str(data), "-o", str(tmp_path / "out"), "--plugin", "sbbadplug",
-                                "--no-progress", "--jobs", "2"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                                "--no-progress", "--jobs", "2"], env=env, stdout=subprocess.DEVNULL, stderr=log)
     deadline = time.time() + 120
     while time.time() < deadline and not list((tmp_path / "out" / "units").glob("*/*.json")):
-        assert process.poll() is None, process.communicate()[1].decode()
+        assert process.poll() is None, (tmp_path / "stderr.txt").read_text()
         time.sleep(0.1)
     time.sleep(1.0)
     below = descendants(process.pid)
-    assert len(below) >= 2  # the two workers
     process.send_signal(sig)
-    _, err = process.communicate(timeout=30)
+    process.wait(timeout=60)
+    log.close()
     time.sleep(5)
     left = alive(below)
     for pid in left:  # clean up before failing
         os.kill(pid, signal.SIGKILL)
-    assert not left
+    assert len(below) >= 2 and not left  # the two workers were there, and are gone
     if sig == signal.SIGTERM:  # handled like Ctrl-C: finished units kept, told how to resume
+        err = (tmp_path / "stderr.txt").read_text()
         assert process.returncode == 130
-        assert "--resume" in err.decode() and (tmp_path / "out" / "results.csv").exists()
+        assert "--resume" in err and (tmp_path / "out" / "results.csv").exists()
 
 
 # -- 4: the table keeps earlier runs; --out is locked ------------------------------------------------

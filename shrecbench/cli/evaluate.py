@@ -85,7 +85,8 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
         if setting in this_run:  # the exit status is about this run; earlier runs' settings are only shown
             total_failed += failed
             total_units += rows["shape"].nunique()
-        mark = "  (incomplete: averages over the shapes it finished)" if failed else ""
+        mark = ("  (failed on every shape)" if failed == rows["shape"].nunique() else
+                "  (incomplete: averages over the shapes it finished)") if failed else ""
         click.echo(f"{setting:<28} {metric:<20} {shown} {count} {failed:7d}{mark}")
     click.echo(f"results: {out}/results.{results_format}  (report: shrecbench report {out})")
     if total_failed:
