@@ -49,7 +49,7 @@ def decompositions(ctx: ShapeContext) -> dict[str, int]:
     setup = HeatKernelSetup()
     counts["meshlp (simplified)"] = 0
     if ctx.computed.get("SimplifiedContext"):
-        counts["meshlp (simplified)"] = int(setup.shape(ctx).context.has(Eigenpairs("meshlp", setup.n_eigenpairs, setup.meshlp_time_factor, setup.meshlp_cutoff)))
+        counts["meshlp (simplified)"] = int(setup.shape(ctx).context.has(Eigenpairs("meshlp", setup.n_eigenpairs, setup.meshlp_time_factor, setup.meshlp_cutoff, setup.meshlp_distance)))
     return counts
 
 

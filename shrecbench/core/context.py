@@ -156,23 +156,31 @@ class Laplacian(Key):
     """``(stiffness, mass)`` of a discretization in :data:`LAPLACIANS`.
 
     ``meshlp_time_factor`` sets MeshLP's Gaussian time ``t = factor * e^2`` (``e`` the mean edge
-    length) and ``meshlp_cutoff`` its neighbourhood radius in units of ``sqrt(4 t)``; both as in
-    the MeshLP authors' code, and both ignored by the other discretizations.
+    length), ``meshlp_cutoff`` its neighbourhood radius in units of ``sqrt(4 t)`` and
+    ``meshlp_distance`` the distance in its Gaussian (``"geodesic"`` or ``"euclidean"``,
+    :data:`~shrecbench.core.geometry.laplacian.MESHLP_DISTANCES`); all three as in the MeshLP
+    authors' code, and all ignored by the other discretizations.
     """
 
     kind: str = "cotangent"
     meshlp_time_factor: float = 1.0
     meshlp_cutoff: float = 3.0
+    meshlp_distance: str = "geodesic"
+    version: ClassVar[int] = 2
 
     def __post_init__(self) -> None:
         if self.kind not in LAPLACIANS:
             raise ValueError(f"unknown Laplacian {self.kind!r}; known: {', '.join(LAPLACIANS)}")
+        if self.meshlp_distance not in laplacian.MESHLP_DISTANCES:
+            raise ValueError(
+                f"unknown MeshLP distance {self.meshlp_distance!r}; known: {', '.join(laplacian.MESHLP_DISTANCES)}"
+            )
 
     def compute(self, ctx: "ShapeContext") -> tuple[sp.csr_matrix, sp.csr_matrix]:
         v, f = ctx.mesh.vertices, ctx.mesh.faces
         if self.kind == "meshlp":
             t = self.meshlp_time_factor * ctx.mean_edge_length**2
-            return laplacian.meshlp_stiffness(v, f, t, self.meshlp_cutoff)
+            return laplacian.meshlp_stiffness(v, f, t, self.meshlp_cutoff, self.meshlp_distance, name=ctx.label)
         stiffness = ctx.get(_CotangentStiffness())
         mass = laplacian.lumped_mass(v, f) if self.kind == "cotangent" else laplacian.fem_mass(v, f)
         return stiffness, mass
@@ -203,16 +211,18 @@ class Spectrum:
 
 @dataclass(frozen=True)
 class Eigenpairs(Key):
-    """The ``k`` smallest eigenpairs of ``Laplacian(kind, meshlp_time_factor, meshlp_cutoff)``."""
+    """The ``k`` smallest eigenpairs of ``Laplacian(kind, meshlp_time_factor, meshlp_cutoff, meshlp_distance)``."""
 
     kind: str = "cotangent"
     k: int = 100
     meshlp_time_factor: float = 1.0
     meshlp_cutoff: float = 3.0
+    meshlp_distance: str = "geodesic"
     persist: ClassVar[bool] = True
+    version: ClassVar[int] = 2
 
     def compute(self, ctx: "ShapeContext") -> Spectrum:
-        stiffness, mass = ctx.laplacian(self.kind, self.meshlp_time_factor, self.meshlp_cutoff)
+        stiffness, mass = ctx.laplacian(self.kind, self.meshlp_time_factor, self.meshlp_cutoff, self.meshlp_distance)
         values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, self.k)
         return Spectrum(values, vectors)
 
@@ -371,17 +381,26 @@ class ShapeContext:
         return self.get(Rings(k))
 
     def laplacian(
-        self, kind: str = "cotangent", meshlp_time_factor: float = 1.0, meshlp_cutoff: float = 3.0
+        self,
+        kind: str = "cotangent",
+        meshlp_time_factor: float = 1.0,
+        meshlp_cutoff: float = 3.0,
+        meshlp_distance: str = "geodesic",
     ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """``(stiffness, mass)`` of the discretization ``kind`` (see :class:`Laplacian`)."""
-        return self.get(Laplacian(kind, meshlp_time_factor, meshlp_cutoff))
+        return self.get(Laplacian(kind, meshlp_time_factor, meshlp_cutoff, meshlp_distance))
 
     def eigenpairs(
-        self, kind: str = "cotangent", k: int = 100, meshlp_time_factor: float = 1.0, meshlp_cutoff: float = 3.0
+        self,
+        kind: str = "cotangent",
+        k: int = 100,
+        meshlp_time_factor: float = 1.0,
+        meshlp_cutoff: float = 3.0,
+        meshlp_distance: str = "geodesic",
     ) -> Spectrum:
         """The ``k`` smallest eigenpairs; served from a larger spectrum already computed if there is one."""
         with self._lock:
-            exact = Eigenpairs(kind, k, meshlp_time_factor, meshlp_cutoff)
+            exact = Eigenpairs(kind, k, meshlp_time_factor, meshlp_cutoff, meshlp_distance)
             if exact in self._memo:
                 return self._memo[exact]
             larger = [

@@ -11,6 +11,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
+from ..errors import MeshError
+from ..validate import nonmanifold_edges
 from .basic import face_areas
 
 
@@ -66,6 +68,11 @@ def fem_mass(vertices: np.ndarray, faces: np.ndarray) -> sp.csr_matrix:
     )
 
 
+MESHLP_DISTANCES = ("geodesic", "euclidean")
+"""Distances in MeshLP's Gaussian, the two of its authors' code (``opt.dtype``): exact geodesic
+distance on the mesh, or straight-line distance in space."""
+
+
 def meshlp_time(vertices: np.ndarray, faces: np.ndarray, factor: float = 1.0) -> float:
     """The MeshLP kernel width ``t = factor * h^2``, ``h`` the mean edge length (its authors' choice of scale)."""
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
@@ -73,24 +80,80 @@ def meshlp_time(vertices: np.ndarray, faces: np.ndarray, factor: float = 1.0) ->
     return factor * h * h
 
 
+def local_geodesic_distances(
+    vertices: np.ndarray, faces: np.ndarray, max_distance: float, name: str | None = None
+) -> sp.csr_matrix:
+    """Exact geodesic distance between every two distinct vertices at most ``max_distance`` apart.
+
+    A symmetric sparse ``(n, n)`` matrix holding ``d(i, j)`` for ``0 < d(i, j) <= max_distance``
+    (pairs farther apart, and the diagonal, are not stored): one exact (MMP) propagation from
+    every vertex, stopped at ``max_distance`` (gdist's ``local_gdist_matrix``, Kirsanov's
+    implementation, the one MeshLP's released code calls). The two directions of a pair agree to
+    round-off; a pair is kept when both reached it, at the mean of the two.
+    """
+    import gdist
+
+    if not (np.isfinite(max_distance) and max_distance > 0):
+        raise ValueError(f"max_distance must be positive and finite, got {max_distance!r}")
+    bad = nonmanifold_edges(faces)
+    if bad.shape[0]:  # gdist aborts the process on such an edge
+        raise MeshError(name, f"exact geodesics need a manifold mesh: {bad.shape[0]} edges are shared by more than two faces")
+    tri = faces[(faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 2] != faces[:, 0])]
+    dist = sp.csr_matrix(
+        gdist.local_gdist_matrix(
+            np.ascontiguousarray(vertices, dtype=np.float64),
+            np.ascontiguousarray(tri, dtype=np.int32),
+            max_distance=float(max_distance),
+        )
+    )
+    dist.setdiag(0.0)
+    dist.data[~(dist.data <= max_distance)] = 0.0
+    dist.eliminate_zeros()
+    both = dist.multiply(dist.T > 0)
+    return sp.csr_matrix(0.5 * (both + both.T))
+
+
+def _meshlp_pairs(
+    vertices: np.ndarray, faces: np.ndarray, radius: float, distance: str, name: str | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(pairs (m, 2) with i < j, squared distances (m,))`` of the vertex pairs within ``radius``."""
+    if distance == "euclidean":
+        pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
+        d2 = np.sum((vertices[pairs[:, 0]] - vertices[pairs[:, 1]]) ** 2, axis=1)
+        return pairs, d2
+    if distance == "geodesic":
+        upper = sp.triu(local_geodesic_distances(vertices, faces, radius, name), k=1).tocoo()
+        return np.column_stack([upper.row, upper.col]).astype(np.int64), upper.data**2
+    raise ValueError(f"unknown MeshLP distance {distance!r}; known: {', '.join(MESHLP_DISTANCES)}")
+
+
 def meshlp_stiffness(
-    vertices: np.ndarray, faces: np.ndarray, t: float, cutoff: float = 3.0
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    t: float,
+    cutoff: float = 3.0,
+    distance: str = "geodesic",
+    name: str | None = None,
 ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """MeshLP operator of Belkin, Sun & Wang (2008) in symmetric generalized form.
 
-    The mesh Laplacian is ``(L f)(p) = 1/(4 pi t^2) sum_q a_q exp(-|p-q|^2 / 4t) (f(q) - f(p))``
+    The mesh Laplacian is ``(L f)(p) = 1/(4 pi t^2) sum_q a_q exp(-d(p,q)^2 / 4t) (f(q) - f(p))``
     with ``a_q`` a third of the area of the faces around ``q``. With ``A = diag(a)`` and
-    ``K_pq = exp(-|p-q|^2/4t)`` this is ``-A^-1 S`` for the symmetric
+    ``K_pq = exp(-d(p,q)^2/4t)`` this is ``-A^-1 S`` for the symmetric
     ``S = (diag(A K a) - A K A) / (4 pi t^2)``; returns ``(S, A)``. Vertices farther apart than
     ``cutoff * h`` with ``h = sqrt(4 t)`` do not interact: this is the authors' released code's
     neighbourhood (its ``rho``, default 3), where the Gaussian has fallen to ``exp(-9)``.
+
+    ``distance`` is ``d``: ``"geodesic"`` (exact distance on the mesh, the code's
+    ``dtype='geodesic'``) or ``"euclidean"`` (straight line, its default ``'euclidean'``). A
+    straight line between two body parts that come close (arm and torso at an armpit, two thighs)
+    is short where the surface path is long, so the Euclidean kernel couples them and the low
+    spectrum follows the pose; the geodesic kernel does not (``docs/methods/heat_kernel.md``).
     """
     n = vertices.shape[0]
     mass = lumped_mass(vertices, faces)
     a = mass.diagonal()
-    radius = cutoff * np.sqrt(4.0 * t)
-    pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
-    d2 = np.sum((vertices[pairs[:, 0]] - vertices[pairs[:, 1]]) ** 2, axis=1)
+    pairs, d2 = _meshlp_pairs(vertices, faces, cutoff * np.sqrt(4.0 * t), distance, name)
     k = np.exp(-d2 / (4.0 * t))
     rows = np.concatenate([pairs[:, 0], pairs[:, 1]])
     cols = np.concatenate([pairs[:, 1], pairs[:, 0]])

@@ -19,6 +19,7 @@ from scipy.spatial import cKDTree
 
 from shrecbench.core import Key, Mesh, Param, ShapeContext, Spectrum
 from shrecbench.core.geometry import basic
+from shrecbench.core.geometry.laplacian import MESHLP_DISTANCES
 
 from .simplify import simplify_mesh
 
@@ -109,6 +110,10 @@ SETUP_PARAMS = (
           low=0.0, low_open=True),
     Param("meshlp_cutoff", float, 3.0,
           "MeshLP neighbourhood radius in units of h = sqrt(4t) (the MeshLP code's rho)", low=0.0, low_open=True),
+    Param("meshlp_distance", str, "geodesic",
+          "distance in MeshLP's Gaussian (the MeshLP code's dtype): 'geodesic' (exact, on the mesh; "
+          "pose-invariant) or 'euclidean' (straight line; couples body parts that come close)",
+          choices=MESHLP_DISTANCES),
     Param("n_eigenpairs", int, 100,
           "MeshLP eigenpairs of the simplified mesh; HK1, HK2, SHK1 and SHK2 share them when equal", low=2),
 )
@@ -123,6 +128,7 @@ class HeatKernelSetup:
     normalize_area: bool = True
     meshlp_time_factor: float = 1.0
     meshlp_cutoff: float = 3.0
+    meshlp_distance: str = "geodesic"
     n_eigenpairs: int = 100
 
     @classmethod
@@ -140,4 +146,6 @@ class HeatKernelSetup:
         n = derived.mesh.n_vertices
         if self.n_eigenpairs >= n:
             raise ValueError(f"{self.n_eigenpairs} eigenpairs asked of a {n}-vertex mesh ({derived.mesh.name})")
-        return derived, derived.context.eigenpairs("meshlp", self.n_eigenpairs, self.meshlp_time_factor, self.meshlp_cutoff)
+        return derived, derived.context.eigenpairs(
+            "meshlp", self.n_eigenpairs, self.meshlp_time_factor, self.meshlp_cutoff, self.meshlp_distance
+        )
