@@ -14,6 +14,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from shrecbench.core import Mesh, ShapeContext, default_registry, read_mesh
+from shrecbench.core.geometry import laplacian
 from shrecbench.core.geometry.basic import adjacency_matrix, unique_edges
 from shrecbench.plugins.heat_kernel import kernels
 from shrecbench.plugins.heat_kernel.keys import HeatKernelSetup, SimplifiedShape
@@ -63,27 +64,97 @@ def test_sphere_spectra_converge_to_l_l_plus_1(kind):
     assert abs(ShapeContext(icosphere(4)).eigenpairs(kind, 2).values[0]) < 1e-8
 
 
+@pytest.mark.parametrize("times_unit", ["absolute", "tosca"])
 @pytest.mark.parametrize("name", ["DHK1", "DHK2"])
-def test_dense_hks_settings_on_a_sphere_match_closed_form(name):
+def test_dense_hks_settings_on_a_sphere_match_closed_form(name, times_unit):
     radius = 40.0  # puts t = 1024 ... 4096 on the sphere's scale: t / r^2 = 0.64 ... 2.56
     mesh = icosphere(4, radius)
-    descriptor = default_registry().create("descriptor", name)
-    values = descriptor.describe(mesh, ShapeContext(mesh), None)
+    ctx = ShapeContext(mesh)
+    descriptor = default_registry().create("descriptor", name, {"times_unit": times_unit})
+    values = descriptor.describe(mesh, ctx, None)
     times = np.array([1024, 1351, 1783, 2353, 3104, 4096], dtype=float)
+    # "tosca": times in TOSCA units, t u^2 in the mesh's, and h_t per TOSCA area (times u^2);
+    # u = sqrt(area) / 140 = sqrt(4 pi) 40 / 140 (the icosphere's area is 0.3% below the sphere's)
+    unit = np.sqrt(ctx.area) / 140.0 if times_unit == "tosca" else 1.0
+    assert times_unit == "absolute" or unit == pytest.approx(np.sqrt(4 * np.pi) * radius / 140.0, rel=3e-3)
+    expected = sphere_hks(times * unit**2, radius) * unit**2
     assert values.shape == (mesh.n_vertices, 6)
-    assert np.abs(values / sphere_hks(times, radius)[None, :] - 1.0).max() < 1e-2
+    assert np.abs(values / expected[None, :] - 1.0).max() < 1e-2
 
 
 def test_meshlp_with_the_authors_cutoff_matches_the_sphere():
     o3d = pytest.importorskip("open3d")
     sphere = o3d.geometry.TriangleMesh.create_sphere(radius=1.0, resolution=30)
     mesh = Mesh.from_arrays(np.asarray(sphere.vertices), np.asarray(sphere.triangles), name="uv-sphere")
-    setup = HeatKernelSetup(max_vertices=None, normalize_area=False, n_eigenpairs=9)
+    setup = HeatKernelSetup(max_vertices=None, normalize_area=False, n_eigenpairs=9, meshlp_distance="euclidean")
     _, spectrum = setup.spectrum(ShapeContext(mesh))
     assert np.abs(spectrum.values[1:4] / 2.0 - 1.0).max() < 0.015
     assert np.abs(spectrum.values[4:9] / 6.0 - 1.0).max() < 0.05
     hks = kernels.heat_kernel_signature(spectrum.values, spectrum.vectors, 1.0)[:, 0]
     assert np.abs(hks / sphere_hks(1.0)[0] - 1.0).max() < 0.02
+
+
+def meshlp_sphere_eigenvalue(l: int, t: float, cutoff: float, distance: str) -> float:
+    """The eigenvalue of the continuous MeshLP operator on the unit sphere for degree ``l`` (Funk-Hecke).
+
+    ``L_t Y_l = -lambda Y_l`` with ``lambda = 2 pi / (4 pi t^2) int exp(-d(theta)^2 / 4t) (1 - P_l(cos theta))
+    sin theta dtheta`` over ``d(theta) <= cutoff * sqrt(4t)``, ``d = theta`` (geodesic) or ``2 sin(theta/2)`` (chord).
+    """
+    from scipy.integrate import quad
+    from scipy.special import eval_legendre
+
+    h = cutoff * np.sqrt(4 * t)
+    top = h if distance == "geodesic" else 2 * np.arcsin(min(1.0, h / 2))
+
+    def integrand(theta: float) -> float:
+        d = theta if distance == "geodesic" else 2 * np.sin(theta / 2)
+        return np.exp(-d * d / (4 * t)) * (1 - eval_legendre(l, np.cos(theta))) * np.sin(theta)
+
+    return 2 * np.pi / (4 * np.pi * t * t) * quad(integrand, 0.0, top, limit=200)[0]
+
+
+@pytest.mark.parametrize("distance", ["geodesic", "euclidean"])
+def test_meshlp_sphere_spectrum_matches_the_continuous_operator(distance):
+    # The discrete MeshLP operator is a quadrature of the continuous one; on the unit sphere the
+    # latter's eigenvalues are 1-D integrals (Funk-Hecke), an independent reference for both
+    # distances; they differ from l(l+1) by the kernel's own O(t) bias (geodesic: about -2% at l = 1).
+    o3d = pytest.importorskip("open3d")
+    sphere = o3d.geometry.TriangleMesh.create_sphere(radius=1.0, resolution=30)
+    v, f = np.asarray(sphere.vertices), np.asarray(sphere.triangles)
+    mesh = Mesh.from_arrays(v, f, name="uv-sphere")
+    ctx = ShapeContext(mesh)
+    values = ctx.eigenpairs("meshlp", 16, 1.0, 3.0, distance).values
+    t = ctx.mean_edge_length**2
+    for l, shell in ((1, values[1:4]), (2, values[4:9]), (3, values[9:16])):
+        reference = meshlp_sphere_eigenvalue(l, t, 3.0, distance)
+        assert np.abs(shell / reference - 1.0).max() < 0.006 * l, (l, shell, reference)
+        assert np.abs(shell / (l * (l + 1)) - 1.0).max() < 0.025 * l
+
+
+def test_geodesic_meshlp_does_not_couple_surfaces_that_come_close():
+    # Two parallel unit squares 0.05 apart, joined along one edge into a thin fold ("a U"): the
+    # Euclidean kernel couples the two sheets across the gap, the geodesic one only through the fold.
+    n = 21
+    u, w = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
+    index = np.arange(n * n).reshape(n, n)
+    a, b, c, d = index[:-1, :-1].ravel(), index[1:, :-1].ravel(), index[1:, 1:].ravel(), index[:-1, 1:].ravel()
+    quads = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    gap = 0.05
+    lower = np.column_stack([u.ravel(), w.ravel(), np.zeros(n * n)])
+    upper = np.column_stack([u.ravel(), w.ravel(), np.full(n * n, gap)])
+    # glue the sheets along u = 0 by a strip of one row of triangles
+    vertices = np.vstack([lower, upper])
+    edge_lo, edge_hi = index[0, :], index[0, :] + n * n
+    strip = np.concatenate([
+        np.column_stack([edge_lo[:-1], edge_lo[1:], edge_hi[1:]]),
+        np.column_stack([edge_lo[:-1], edge_hi[1:], edge_hi[:-1]]),
+    ])
+    faces = np.concatenate([quads, quads[:, ::-1] + n * n, strip])
+    t = 0.05**2  # h = 0.1: the Gaussian reaches twice across the gap
+    far_lo, far_hi = index[-1, n // 2], index[-1, n // 2] + n * n  # the two sheets' far ends, 0.05 apart in space
+    for distance, coupled in (("euclidean", True), ("geodesic", False)):
+        stiffness, _ = laplacian.meshlp_stiffness(vertices, faces, t, 3.0, distance)
+        assert (stiffness[far_lo, far_hi] != 0) == coupled, distance
 
 
 # -- kernels ----------------------------------------------------------------------------------------------
@@ -281,13 +352,14 @@ def test_sparse_hks_is_the_scaled_hks_of_the_nearest_simplified_vertex_and_scale
 
 
 def test_si_hks_is_scale_invariant_and_hks_is_not(cat0):
+    # in absolute time units (the mesh's own), as Bronstein & Kokkinos define SI-HKS
     v, f = simplify_mesh(cat0.vertices, cat0.faces, 3000)
     mesh, scaled = Mesh.from_arrays(v, f, name="cat3k"), Mesh.from_arrays(2.0 * v, f, name="cat3k-x2")
     ctx, ctx2 = ShapeContext(mesh), ShapeContext(scaled)
     registry = default_registry()
 
     def relative_change(name: str) -> np.ndarray:
-        descriptor = registry.create("descriptor", name)
+        descriptor = registry.create("descriptor", name, {"times_unit": "absolute"})
         a, b = descriptor.describe(mesh, ctx, None), descriptor.describe(scaled, ctx2, None)
         return np.linalg.norm(a - b, axis=1) / np.linalg.norm(a, axis=1)
 
@@ -296,6 +368,47 @@ def test_si_hks_is_scale_invariant_and_hks_is_not(cat0):
     # what remains is the window's ends: stated tolerance 3% of the descriptor's norm.
     assert si.max() < 0.03
     assert np.median(relative_change("DHK1")) > 0.2  # the plain HKS does change
+
+
+def _scaled_ellipsoid(factor: float) -> Mesh:
+    base = icosphere(3)
+    # about TOSCA's size (sqrt(area) ~ 140) before the factor; distinct axes: no repeated eigenvalues
+    return Mesh.from_arrays(base.vertices * np.array([60.0, 35.0, 25.0]) * factor, base.faces, name=f"ellipsoid-x{factor}")
+
+
+@pytest.mark.parametrize("factor", [0.01, 1000.0])
+@pytest.mark.parametrize("given_unit", [False, True])
+def test_dense_descriptors_are_unit_free(factor, given_unit):
+    reference, mesh = _scaled_ellipsoid(1.0), _scaled_ellipsoid(factor)
+    ref_ctx = ShapeContext(reference)
+    ctx = ShapeContext(mesh, length_unit=ref_ctx.length_unit * factor if given_unit else None)
+    registry = default_registry()
+    for name in ("DHK1", "DHK2", "DHK3"):
+        descriptor = registry.create("descriptor", name)
+        a, b = descriptor.describe(reference, ref_ctx, None), descriptor.describe(mesh, ctx, None)
+        relative = np.linalg.norm(a - b, axis=1) / np.linalg.norm(a, axis=1)
+        assert relative.max() < 1e-6, name
+        # the absolute convention keeps the mesh's own units: a different descriptor
+        absolute = registry.create("descriptor", name, {"times_unit": "absolute"})
+        if name != "DHK3":  # SI-HKS is scale-invariant up to its window's ends anyway
+            b = absolute.describe(mesh, ctx, None)
+            assert np.median(np.linalg.norm(a - b, axis=1) / np.linalg.norm(a, axis=1)) > 0.1, name
+
+
+@pytest.mark.parametrize("factor", [0.01, 1000.0])
+def test_sparse_heat_kernel_settings_are_unit_free(factor):
+    # HK1, HK2 and SHK normalize the (simplified) mesh to area 1: the same points and descriptors at any size
+    reference, mesh = _scaled_ellipsoid(1.0), _scaled_ellipsoid(factor)
+    ref_ctx, ctx = ShapeContext(reference), ShapeContext(mesh)
+    registry = default_registry()
+    params = {"max_vertices": 400, "n_eigenpairs": 40}
+    for detector, descriptor in (("HK1", "SHK1"), ("HK2", "SHK2")):
+        pa = registry.create("detector", detector, params).detect(reference, ref_ctx)
+        pb = registry.create("detector", detector, params).detect(mesh, ctx)
+        assert pa.size > 0 and pa.tolist() == pb.tolist(), detector
+        fa = registry.create("descriptor", descriptor, params).describe(reference, ref_ctx, pa)
+        fb = registry.create("descriptor", descriptor, params).describe(mesh, ctx, pb)
+        assert (np.linalg.norm(fa - fb, axis=1) / np.linalg.norm(fa, axis=1)).max() < 1e-6, descriptor
 
 
 # -- TOSCA (slow) -----------------------------------------------------------------------------------------

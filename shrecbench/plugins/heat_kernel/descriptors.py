@@ -12,7 +12,24 @@ from . import kernels
 from .keys import SETUP_PARAMS, HeatKernelSetup
 
 DHK_TIMES = "1024,1351,1783,2353,3104,4096"
-"""DHK1/DHK2 times as the paper prints them (Ovsjanikov et al. 2009's setting)."""
+"""DHK1/DHK2 times as the paper prints them (Ovsjanikov et al. 2009's setting), in TOSCA units."""
+
+TIME_UNITS = ("tosca", "absolute")
+
+TIMES_UNIT = Param(
+    "times_unit", str, "tosca",
+    "'tosca': times in TOSCA units, multiplied by ctx.length_unit**2 (and h_t reported per TOSCA area), "
+    "so a shape in metres or millimetres gets the descriptor it gets at TOSCA size; 'absolute': times "
+    "and h_t in the mesh's own units",
+    choices=TIME_UNITS,
+)
+
+
+def time_scale(ctx: ShapeContext, unit: str) -> float:
+    """Mesh time units per TOSCA time unit: ``ctx.length_unit ** 2`` for ``"tosca"``, 1 for ``"absolute"``."""
+    if unit not in TIME_UNITS:
+        raise ParameterError(f"times_unit must be one of {', '.join(TIME_UNITS)}; got {unit!r}")
+    return float(ctx.length_unit) ** 2 if unit == "tosca" else 1.0
 
 
 def _rows(mesh: Mesh, vertices: np.ndarray | None) -> np.ndarray:
@@ -94,26 +111,42 @@ N_EIGENPAIRS = Param("n_eigenpairs", int, 100, "eigenpairs K of the full mesh in
 DENSE_PARAMS = (
     LAPLACIAN,
     N_EIGENPAIRS,
-    Param("times", str, DHK_TIMES, "comma-separated heat kernel times, in the mesh's own units"),
+    Param("times", str, DHK_TIMES, "comma-separated heat kernel times, in the units of times_unit"),
+    TIMES_UNIT,
     Param("normalization", str, "none",
           "'none': raw h_t(x, x); 'heat-trace': divided by sum_i exp(-lambda_i t)", choices=("none", "heat-trace")),
 )
 
 
 class DenseHKS:
-    """HKS of every vertex at fixed times from the first K eigenpairs of the full mesh (constant term included)."""
+    """HKS of every vertex at fixed times from the first K eigenpairs of the full mesh (constant term included).
 
-    def __init__(self, laplacian: str, n_eigenpairs: int, times: str, normalization: str):
+    With ``times_unit="tosca"`` the times are TOSCA units, ``t * ctx.length_unit**2`` in the mesh's
+    own, and ``h_t(x, x)`` (a density, 1 / area) is multiplied by ``ctx.length_unit**2``: the same
+    shape at any size gives the same descriptor. ``time_values`` are the times as given.
+    """
+
+    def __init__(self, laplacian: str, n_eigenpairs: int, times: str, normalization: str, times_unit: str = "tosca"):
         self.laplacian, self.n_eigenpairs = laplacian, int(n_eigenpairs)
         self.time_values = np.asarray(parse_times(times))
         self.normalization = normalization
+        self.times_unit = times_unit
+        if times_unit not in TIME_UNITS:
+            raise ParameterError(f"times_unit must be one of {', '.join(TIME_UNITS)}; got {times_unit!r}")
+
+    def times(self, ctx: ShapeContext) -> np.ndarray:
+        """The times in the mesh's own units."""
+        return self.time_values * time_scale(ctx, self.times_unit)
 
     def describe(self, mesh: Mesh, ctx: ShapeContext, vertices: np.ndarray | None) -> np.ndarray:
         spec = ctx.eigenpairs(self.laplacian, self.n_eigenpairs)
         rows = _rows(mesh, vertices)
-        hks = kernels.heat_kernel_signature(spec.values, spec.vectors[rows], self.time_values)
+        times = self.times(ctx)
+        hks = kernels.heat_kernel_signature(spec.values, spec.vectors[rows], times)
         if self.normalization == "heat-trace":
-            hks /= kernels.heat_trace(spec.values, self.time_values)[None, :]
+            hks /= kernels.heat_trace(spec.values, times)[None, :]
+        else:
+            hks *= time_scale(ctx, self.times_unit)  # a density per TOSCA area
         return hks
 
 
@@ -127,6 +160,7 @@ SI_PARAMS = (
     Param("tau_max", float, 25.0, "last exponent tau"),
     Param("tau_step", float, 1.0 / 16.0, "step of tau", low=0.0, low_open=True),
     Param("n_frequencies", int, 6, "Fourier magnitudes kept, the zero frequency first", low=1),
+    TIMES_UNIT,
 )
 
 
@@ -134,7 +168,7 @@ class ScaleInvariantHKS:
     """SI-HKS (Bronstein & Kokkinos 2010): ``|F_tau diff_tau log h_{alpha^tau}(x, x)|``, first frequencies."""
 
     def __init__(self, laplacian: str, n_eigenpairs: int, alpha: float, tau_min: float, tau_max: float,
-                 tau_step: float, n_frequencies: int):
+                 tau_step: float, n_frequencies: int, times_unit: str = "tosca"):
         if tau_max <= tau_min:
             raise ParameterError(f"tau_max ({tau_max}) must exceed tau_min ({tau_min})")
         self.laplacian, self.n_eigenpairs = laplacian, int(n_eigenpairs)
@@ -142,15 +176,19 @@ class ScaleInvariantHKS:
         self.taus = tau_min + tau_step * np.arange(count)
         self.time_values = float(alpha) ** self.taus
         self.n_frequencies = int(n_frequencies)
+        if times_unit not in TIME_UNITS:
+            raise ParameterError(f"times_unit must be one of {', '.join(TIME_UNITS)}; got {times_unit!r}")
+        self.times_unit = times_unit
         if self.n_frequencies > count - 1:
             raise ParameterError(f"{self.n_frequencies} frequencies asked of {count - 1} differences")
 
     def describe(self, mesh: Mesh, ctx: ShapeContext, vertices: np.ndarray | None) -> np.ndarray:
         spec = ctx.eigenpairs(self.laplacian, self.n_eigenpairs)
         rows = _rows(mesh, vertices)
+        times = self.time_values * time_scale(ctx, self.times_unit)
         out = np.empty((rows.size, self.n_frequencies))
         block = 4096  # (block, len(taus)) HKS at a time: 385 times x 52k vertices would be 160 MB
         for lo in range(0, rows.size, block):
-            hks = kernels.heat_kernel_signature(spec.values, spec.vectors[rows[lo : lo + block]], self.time_values)
+            hks = kernels.heat_kernel_signature(spec.values, spec.vectors[rows[lo : lo + block]], times)
             out[lo : lo + block] = kernels.scale_invariant_hks(hks, self.n_frequencies)
         return out

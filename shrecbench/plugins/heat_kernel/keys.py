@@ -47,11 +47,16 @@ class SimplifiedShape(Key):
     max_vertices: int | None = 10000
     normalize_area: bool = True
     persist: ClassVar[bool] = True
+    version: ClassVar[int] = 2
 
     def compute(self, ctx: ShapeContext) -> SimplifiedMeshData:
         v, f = ctx.mesh.vertices, ctx.mesh.faces
         if self.max_vertices is not None:
-            v, f = simplify_mesh(v, f, self.max_vertices)
+            # in TOSCA units: pymeshlab's collapse has absolute tolerances (a copy 100 times smaller
+            # came out simplified differently), so the same shape in any unit is simplified alike
+            unit = ctx.length_unit
+            v, f = simplify_mesh(v / unit, f, self.max_vertices)
+            v = v * unit
         area = float(basic.face_areas(v, f).sum())
         scale = 1.0 / np.sqrt(area) if self.normalize_area else 1.0
         to_original = cKDTree(ctx.mesh.vertices).query(v)[1].astype(np.int64)
