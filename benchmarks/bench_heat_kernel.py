@@ -2,7 +2,7 @@
 
 Run by hand (a few minutes on one core)::
 
-    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 python benchmarks/bench_heat_kernel.py [--shape michael1] [--counts] [--spectrum-sizes] [--repeatability]
+    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 python benchmarks/bench_heat_kernel.py [--shape michael1] [--counts] [--spectrum-sizes] [--repeatability] [--poses] [--meshlp-cost]
 
 Part 1 runs HK1, HK2, SHK1, SHK2, DHK1, DHK2, DHK3 in that order on one ShapeContext (the
 baseline each figure is compared with is measured in the same run: the same setting on a fresh
@@ -12,7 +12,10 @@ with one BLAS thread they measure the work, not the other load on the machine. P
 eigenpairs matches the value from 100. ``--counts`` adds the HK1/HK2 point counts on the three
 TOSCA null shapes; ``--spectrum-sizes`` times MeshLP solves of K = 25, 100 and 300 eigenpairs
 on the simplified shape (Sun et al.'s code uses 300); ``--repeatability`` prints HK1/HK2
-repeatability (R = 5) between the cat0 and cat1 poses. No disk cache is used, so every figure includes the work it implies.
+repeatability (R = 5) between the cat0 and cat1 poses; ``--poses`` scores HK1/HK2 (repeatability) and
+SHK1/SHK2 (descriptor distance) at R = 5 on michael1/michael2 and victoria0/victoria1 with the
+project's metrics, once per MeshLP distance (euclidean: the former default; geodesic); ``--meshlp-cost``
+times the MeshLP operator of the simplified shape with each distance. No disk cache is used, so every figure includes the work it implies.
 """
 
 from __future__ import annotations
@@ -114,6 +117,59 @@ def repeatability(null: str = "cat0", pose: str = "cat1", radius: float = 5.0) -
               f"mean {(rep_yx + rep_xy) / 2:.3f}")
 
 
+def poses(radius: float = 5.0) -> None:
+    """HK1, HK2, SHK1, SHK2 on the TOSCA pose pairs (identity ground truth), with each MeshLP distance."""
+    from shrecbench.core import Correspondence, MethodOutput, ShapePair
+
+    registry = default_registry()
+    rep = registry.create("metric", "repeatability", {"radius": radius})
+    dist = registry.create("metric", "descriptor-distance")
+    for distance in ("euclidean", "geodesic"):
+        params = {"meshlp_distance": distance}
+        print(f"\nMeshLP distance {distance!r}, R = {radius}")
+        for a, b in (("michael1", "michael2"), ("victoria0", "victoria1")):
+            ma, mb = read_mesh(TOSCA / f"{a}.off"), read_mesh(TOSCA / f"{b}.off")
+            ca, cb = ShapeContext(ma), ShapeContext(mb)
+            pair = ShapePair(ca, cb, Correspondence.identity(ma.n_vertices))
+            cells = []
+            for detector, descriptor in (("HK1", "SHK1"), ("HK2", "SHK2")):
+                pa = registry.create("detector", detector, params).detect(ma, ca)
+                pb = registry.create("detector", detector, params).detect(mb, cb)
+                r = rep.compute(pair, MethodOutput(points=pa), MethodOutput(points=pb))["repeatability"]
+                fa = registry.create("descriptor", descriptor, params).describe(ma, ca, pa)
+                fb = registry.create("descriptor", descriptor, params).describe(mb, cb, pb)
+                q = dist.compute(pair, MethodOutput(points=pa, descriptors=fa), MethodOutput(points=pb, descriptors=fb))
+                cells.append(f"{detector} {len(pa)}/{len(pb)} pts {r:.3f}  {descriptor} {q['descriptor-distance']:.3f}")
+            spectra = [ctx_setup_spectrum(c, params).values[1:5] for c in (ca, cb)]
+            print(f"  {a}/{b}: " + "; ".join(cells))
+            print(f"    lambda_2..5: {np.round(spectra[0], 2).tolist()} / {np.round(spectra[1], 2).tolist()}")
+
+
+def ctx_setup_spectrum(ctx: ShapeContext, params: dict):
+    setup, _ = HeatKernelSetup.split(params)
+    return setup.spectrum(ctx)[1]
+
+
+def meshlp_cost(shape: str) -> None:
+    """CPU seconds to build the MeshLP operator of the simplified shape, per distance, and its solve."""
+    from shrecbench.core.geometry import laplacian, spectrum as core_spectrum
+
+    mesh = read_mesh(TOSCA / f"{shape}.off")
+    derived = HeatKernelSetup().shape(ShapeContext(mesh))
+    v, f = derived.mesh.vertices, derived.mesh.faces
+    t = laplacian.meshlp_time(v, f)
+    print(f"\nMeshLP operator of {derived.mesh!r}")
+    for distance in ("euclidean", "geodesic"):
+        start = time.process_time()
+        stiffness, mass = laplacian.meshlp_stiffness(v, f, t, 3.0, distance)
+        built = time.process_time() - start
+        start = time.process_time()
+        core_spectrum.laplacian_eigenpairs(stiffness, mass, 100)
+        solved = time.process_time() - start
+        print(f"  {distance:9}: operator {built:6.2f} CPU s ({stiffness.nnz / v.shape[0]:.0f} nonzeros a row), "
+              f"K = 100 solve {solved:6.2f} CPU s")
+
+
 def spectrum_sizes(shape: str) -> None:
     """Cost of the MeshLP eigendecomposition of the simplified shape against its size K (K = 25 is the baseline)."""
     from shrecbench.core.geometry import spectrum as core_spectrum
@@ -137,6 +193,8 @@ def main() -> None:
     parser.add_argument("--counts", action="store_true", help="also count HK1/HK2 points on the null shapes")
     parser.add_argument("--spectrum-sizes", action="store_true", help="also time K = 25, 100, 300 MeshLP solves")
     parser.add_argument("--repeatability", action="store_true", help="also HK1/HK2 repeatability on cat0 / cat1")
+    parser.add_argument("--poses", action="store_true", help="also HK1/HK2/SHK1/SHK2 on the TOSCA pose pairs, per MeshLP distance")
+    parser.add_argument("--meshlp-cost", action="store_true", help="also time the MeshLP operator per distance")
     parser.add_argument("--skip-compare", action="store_true", help="leave out part 1 and 2")
     args = parser.parse_args()
     if not args.skip_compare:
@@ -147,6 +205,10 @@ def main() -> None:
         spectrum_sizes(args.shape)
     if args.repeatability:
         repeatability()
+    if args.poses:
+        poses()
+    if args.meshlp_cost:
+        meshlp_cost(args.shape)
 
 
 if __name__ == "__main__":

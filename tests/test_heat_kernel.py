@@ -454,6 +454,88 @@ def test_heat_kernel_features_repeat_under_isometry(cat_pose_pair, detector):
     assert (rep_yx + rep_xy) / 2 > 0.5
 
 
+POSE_PAIRS = (("michael1", "michael2"), ("victoria0", "victoria1"))
+
+
+@pytest.fixture(scope="module")
+def pose_spectra(tosca):
+    """First 21 MeshLP and cotangent eigenvalues of the shared simplified area-1 copies of the pose pairs."""
+    setup = HeatKernelSetup()
+    out = {}
+    for name in ("michael1", "michael2"):
+        derived = setup.shape(ShapeContext(read_mesh(tosca / f"{name}.off")))
+        out[name] = {
+            "meshlp": derived.context.eigenpairs("meshlp", 21).values[1:],
+            "cotangent": derived.context.eigenpairs("cotangent", 21).values[1:],
+        }
+    return out
+
+
+@pytest.mark.slow
+def test_meshlp_spectrum_changes_with_pose_no_more_than_the_cotangent_one(pose_spectra):
+    # michael1 and michael2 are near-isometric, not isometric: the cotangent operator of the same
+    # simplified meshes sees lambda_2 change by 11% (a stretched pose). MeshLP must follow the
+    # surface, not the pose: its first 20 nonzero eigenvalues change by at most 3% or by as much as
+    # the cotangent ones do, whichever is looser, with one point for the two discretizations'
+    # own differences (measured: 11.6% against 10.9%; the Euclidean kernel changed them by 44%).
+    a, b = pose_spectra["michael1"], pose_spectra["michael2"]
+    meshlp = np.abs(a["meshlp"] / b["meshlp"] - 1.0).max()
+    cotangent = np.abs(a["cotangent"] / b["cotangent"] - 1.0).max()
+    assert meshlp <= max(0.03, cotangent) + 0.01, (meshlp, cotangent)
+
+
+@pytest.fixture(scope="module")
+def pose_pair_scores(tosca):
+    """HK1/HK2 repeatability and SHK1/SHK2 distance at R = 5 on the pose pairs (identity ground truth)."""
+    from shrecbench.core import Correspondence, MethodOutput, ShapePair
+
+    registry = default_registry()
+    repeatability = registry.create("metric", "repeatability", {"radius": R})
+    distance = registry.create("metric", "descriptor-distance")
+    scores = {}
+    for a, b in POSE_PAIRS:
+        ma, mb = read_mesh(tosca / f"{a}.off"), read_mesh(tosca / f"{b}.off")
+        ca, cb = ShapeContext(ma), ShapeContext(mb)
+        pair = ShapePair(ca, cb, Correspondence.identity(ma.n_vertices))
+        for detector, descriptor in (("HK1", "SHK1"), ("HK2", "SHK2")):
+            pa = registry.create("detector", detector).detect(ma, ca)
+            pb = registry.create("detector", detector).detect(mb, cb)
+            scores[a, detector] = repeatability.compute(pair, MethodOutput(points=pa), MethodOutput(points=pb))["repeatability"]
+            fa = registry.create("descriptor", descriptor).describe(ma, ca, pa)
+            fb = registry.create("descriptor", descriptor).describe(mb, cb, pb)
+            scores[a, descriptor] = distance.compute(
+                pair, MethodOutput(points=pa, descriptors=fa), MethodOutput(points=pb, descriptors=fb)
+            )["descriptor-distance"]
+    return scores
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("null", [a for a, _ in POSE_PAIRS])
+@pytest.mark.parametrize("setting, bound", [("HK2", 0.95), ("SHK1", 0.05), ("SHK2", 0.05)])
+def test_heat_kernel_settings_are_pose_invariant(pose_pair_scores, null, setting, bound):
+    value = pose_pair_scores[null, setting]
+    assert value >= bound if setting.startswith("HK") else value <= bound
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "null",
+    [
+        pytest.param(
+            "michael1",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="0.958: two of michael1's 24 HK1 points are face maxima that exceed their 2-ring by "
+                "1e-5 and 3e-4 (of h = 2.9) and are gone on michael2 (docs/methods/heat_kernel.md)",
+            ),
+        ),
+        "victoria0",
+    ],
+)
+def test_hk1_is_pose_invariant(pose_pair_scores, null):
+    assert pose_pair_scores[null, "HK1"] >= 0.97
+
+
 @pytest.mark.parametrize(
     "kind, name",
     [("detector", "HK1"), ("detector", "HK2")] + [("descriptor", n) for n in ("SHK1", "SHK2", "DHK1", "DHK2", "DHK3")],
