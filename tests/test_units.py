@@ -28,7 +28,6 @@ DESCRIPTORS = ("SHK1", "SHK2", "SI", "DHK1", "DHK2", "DHK3")
 CLASSES = ("isometry", "holes", "scale", "sampling", "noise")
 STRENGTHS = (1, 5)
 FACTORS = (0.01, 1000.0)
-HEAT_TIMES = pytest.mark.xfail(strict=True, reason="heat-kernel times: branch meshlp")
 
 
 def scaled_copy(source: Dataset, target, factor: float) -> None:
@@ -75,8 +74,7 @@ def _points(store: ResultsStore, setting: str) -> dict[str, list[int]]:
 def _cases():
     for factor in FACTORS:
         for setting in DETECTORS + DESCRIPTORS:
-            marks = [HEAT_TIMES] if setting.startswith("DHK") else []
-            yield pytest.param(setting, factor, id=f"{setting}-x{factor:g}", marks=marks)
+            yield pytest.param(setting, factor, id=f"{setting}-x{factor:g}")
 
 
 @pytest.mark.slow
