@@ -1,0 +1,1 @@
+"""The wave kernel signature as a shrecbench plugin package."""
