@@ -5,9 +5,11 @@ from __future__ import annotations
 from shrecbench.core import Param, hookimpl
 
 from .descriptor_distance import DescriptorDistance
+from .matching import PARAMS as MATCHING_PARAMS
+from .matching import DescriptorMatching
 from .repeatability import BALLS, Repeatability
 
-__all__ = ["DescriptorDistance", "Repeatability"]
+__all__ = ["DescriptorDistance", "DescriptorMatching", "Repeatability"]
 
 
 @hookimpl
@@ -28,4 +30,10 @@ def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
         "descriptor-distance",
         DescriptorDistance,
         summary="mean normalized L2 distance ||f(y) - g(x)|| / (||f(y)|| + ||g(x)||) at corresponding points",
+    )
+    register(
+        "descriptor-matching",
+        DescriptorMatching,
+        summary="area under the precision-recall curve of nearest-neighbour matching over the ratio d1/d2, correct within R (SHOT's protocol)",
+        params=MATCHING_PARAMS,
     )
