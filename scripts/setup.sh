@@ -29,8 +29,9 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
+# each with its test extra (shrecbench-wks's tests compare with pyFM, PyPI 'pyfmaps')
 for package in plugins_contrib/*/; do
-  if [ -f "$package/pyproject.toml" ]; then .venv/bin/python -m pip install -q -e "$package"; fi
+  if [ -f "$package/pyproject.toml" ]; then .venv/bin/python -m pip install -q -e "${package%/}[test]"; fi
 done
 .venv/bin/python -c "import open3d, pymeshlab, gdist, cholespy, potpourri3d" \
   && echo "shrecbench is set up: run '.venv/bin/python -m pytest' to test, '.venv/bin/shrecbench --help' to start"

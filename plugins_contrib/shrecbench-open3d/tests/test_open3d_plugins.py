@@ -130,3 +130,17 @@ def test_discovered_through_the_entry_point():
     for kind, name in (("detector", "ISS"), ("descriptor", "FPFH")):
         info = registry.get(kind, name)
         assert (info.distribution, info.distribution_version) == ("shrecbench-open3d", "0.1.0")
+
+
+def test_listed_with_distribution_and_version_when_installed():
+    import json
+    import subprocess
+    import sys
+
+    _, installed = _registry()
+    if not installed:
+        pytest.skip("shrecbench-open3d is not installed (pip install -e plugins_contrib/shrecbench-open3d)")
+    out = subprocess.run([sys.executable, "-m", "shrecbench", "list", "--json"], capture_output=True, text=True, check=True)
+    listed = {(e["kind"], e["name"]): e for e in json.loads(out.stdout)}
+    for kind, name in (("detector", "ISS"), ("descriptor", "FPFH"), ("descriptor", "SFPFH")):
+        assert (listed[(kind, name)]["distribution"], listed[(kind, name)]["distribution_version"]) == ("shrecbench-open3d", "0.1.0")

@@ -111,3 +111,18 @@ def test_discovered_through_the_entry_point():
         pytest.skip("shrecbench-wks is not installed (pip install -e plugins_contrib/shrecbench-wks)")
     info = registry.get("descriptor", "WKS")
     assert (info.distribution, info.distribution_version) == ("shrecbench-wks", "0.1.0")
+
+
+def test_listed_with_distribution_and_version_when_installed():
+    import json
+    import subprocess
+    import sys
+
+    _, installed = _registry()
+    if not installed:
+        pytest.skip("shrecbench-wks is not installed (pip install -e plugins_contrib/shrecbench-wks)")
+    out = subprocess.run([sys.executable, "-m", "shrecbench", "list", "--json"], capture_output=True, text=True, check=True)
+    listed = {(e["kind"], e["name"]): e for e in json.loads(out.stdout)}
+    for name, detector in (("WKS", None), ("SWKS", "HK1")):
+        entry = listed[("descriptor", name)]
+        assert (entry["distribution"], entry["distribution_version"], entry["detector"]) == ("shrecbench-wks", "0.1.0", detector)
