@@ -86,15 +86,19 @@ def test_precision_recall_by_hand():
     assert (precision, recall, tau) == (pytest.approx(2 / 3), 0.5, 0.5) and f1 == pytest.approx(4 / 7)
 
 
-def test_correct_matches_against_full_geodesic_runs():
+def test_balls_and_correct_matches_against_full_geodesic_runs():
     pair = _pair(3)
     x = pair.null.mesh
     rng = np.random.default_rng(2)
-    matched, truth = rng.integers(0, x.n_vertices, 300), rng.integers(0, x.n_vertices, 300)
-    truth[:100] = matched[:100]  # some certainly correct
+    sources = rng.choice(x.n_vertices, 40, replace=False)
+    matched_rows, truth = rng.integers(0, 40, 300), rng.integers(0, x.n_vertices, 300)
+    truth[:100] = sources[matched_rows[:100]]  # some certainly correct
     radius = 3.0
-    got = mk.correct_matches(matched, truth, x.vertices, radius, lambda s, r: exact_geodesic_distance(x.vertices, x.faces, s, r))
-    expected = np.array([exact_geodesic_distance(x.vertices, x.faces, [m])[t] <= radius for m, t in zip(matched, truth)])
+    expected = np.array([exact_geodesic_distance(x.vertices, x.faces, [sources[m]])[t] <= radius
+                         for m, t in zip(matched_rows, truth)])
+    local = mk.LocalExactDistance(x.vertices, x.faces, exact_geodesic_distance)
+    within = mk.balls(sources, x.n_vertices, radius, local)
+    got = mk.correct_matches(within, matched_rows, truth)
     np.testing.assert_array_equal(got, expected)
     assert 100 <= got.sum() < 300
 
@@ -181,3 +185,13 @@ def test_registered_as_a_descriptor_metric():
     info = default_registry().get("metric", "descriptor-matching")
     assert info.factory is DescriptorMatching
     assert _metric().applies_to == "descriptor"
+
+
+def test_local_runs_equal_full_mesh_runs():
+    x = icosphere(4, radius=10.0)
+    x = x.with_vertices(x.vertices * np.array([1.0, 0.6, 1.5]))
+    local = mk.LocalExactDistance(x.vertices, x.faces, exact_geodesic_distance)
+    for sources, radius in (([5], 2.0), ([5, 700, 1900], 1.5), ([11], 6.0)):
+        full = exact_geodesic_distance(x.vertices, x.faces, sources, radius)
+        np.testing.assert_allclose(local(np.array(sources), radius), full, rtol=1e-9, atol=1e-12)
+        assert np.isfinite(full).sum() > 20

@@ -9,9 +9,14 @@ sweeping the threshold on the nearest-neighbour distance ratio ``d1 / d2`` trace
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass
+from typing import ClassVar
 
-from shrecbench.core import MethodOutput, Param, ShapeContext, ShapePair
+import numpy as np
+import scipy.sparse as sp
+
+from shrecbench.core import Key, MethodOutput, Param, ShapeContext, ShapePair
+from shrecbench.core.geometry.geodesic import exact_geodesic_distance
 
 from . import matching_kernels as mk
 
@@ -21,6 +26,30 @@ PARAMS = [
     Param("n_points", int, 1000, "dense descriptors: size of the seeded subset of the null shape's vertices", low=2),
     Param("seed", int, 0, "dense descriptors: seed of that subset"),
 ]
+
+
+@dataclass(frozen=True)
+class CandidateBalls(Key):
+    """Boolean CSR ``(len(sources), n)``: the vertices within exact geodesic ``radius`` of each source.
+
+    One truncated run per source on the faces it can reach (:class:`~.matching_kernels.LocalExactDistance`);
+    computed once per null shape and candidate set, kept in the disk cache, read by every pair.
+    """
+
+    sources: tuple[int, ...]
+    radius: float
+    persist: ClassVar[bool] = True
+
+    def compute(self, ctx: ShapeContext) -> sp.csr_matrix:
+        local = mk.LocalExactDistance(ctx.mesh.vertices, ctx.mesh.faces, exact_geodesic_distance)
+        return mk.balls(np.asarray(self.sources, dtype=np.int64), ctx.mesh.n_vertices, self.radius, local)
+
+    def pack(self, value: sp.csr_matrix) -> dict[str, np.ndarray]:
+        return {"indptr": value.indptr, "indices": value.indices, "shape": np.array(value.shape)}
+
+    def unpack(self, arrays: dict[str, np.ndarray]) -> sp.csr_matrix:
+        indices = arrays["indices"]
+        return sp.csr_matrix((np.ones(indices.size, dtype=bool), indices, arrays["indptr"]), shape=tuple(arrays["shape"]))
 
 
 def dense_subset(n_vertices: int, n_points: int, seed: int) -> np.ndarray:
@@ -51,10 +80,12 @@ class DescriptorMatching:
         return np.asarray(output.points, dtype=np.int64)
 
     def prepare_null(self, null: ShapeContext, output: MethodOutput) -> None:
-        """Compute (and cache) the distance field to X's candidates that every pair of this null reads."""
+        """Compute (and cache) what every pair of this null reads: the field to X's candidates, their balls."""
         candidates = self._candidates(null, output)
         if candidates.size:
-            null.geodesic_distance(candidates, max_distance=self.radius * null.length_unit)
+            radius = self.radius * null.length_unit
+            null.geodesic_distance(candidates, max_distance=radius)
+            null.get(CandidateBalls(tuple(int(c) for c in candidates), radius))
 
     def compute(self, pair: ShapePair, null_output: MethodOutput, shape_output: MethodOutput) -> dict[str, float]:
         if null_output.descriptors is None or shape_output.descriptors is None:
@@ -84,8 +115,8 @@ class DescriptorMatching:
         field = pair.null.geodesic_distance(candidates, max_distance=radius)
         relevant = int(np.sum(field[truth] <= radius))
         nearest, ratio = mk.nearest_neighbour_ratio(f, g)
-        correct = mk.correct_matches(candidates[nearest], truth, pair.null.mesh.vertices, radius,
-                                     lambda src, r: pair.null.geodesic_distance(src, r, memo=False))
+        within = pair.null.get(CandidateBalls(tuple(int(c) for c in candidates), radius))
+        correct = mk.correct_matches(within, nearest, truth)
         return _result(mk.precision_recall(ratio, correct, relevant), truth.size, relevant, int(correct.sum()),
                        radius)
 

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
@@ -45,51 +46,62 @@ def nearest_neighbour_ratio(queries: np.ndarray, candidates: np.ndarray,
     return nearest, ratio
 
 
-def separated_groups(positions: np.ndarray, radius: float) -> list[np.ndarray]:
-    """Split points into groups whose members are pairwise more than ``2 * radius`` apart in space.
+class LocalExactDistance:
+    """Exact truncated geodesic runs on the part of a mesh that a run of radius ``r`` can reach.
 
-    Greedy colouring of the graph of pairs within ``2 * radius``; indices into ``positions``.
+    A path of length ``<= r`` from a source stays within ``r`` of it in space, so every face it
+    crosses has its vertices within ``r + longest edge``: the run restricted to those faces gives
+    the same distances up to ``r`` as on the whole mesh, at the cost of the neighbourhood only.
+    ``exact(vertices, faces, sources, max_distance)`` is the full-mesh exact solver.
     """
-    positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
-    n = positions.shape[0]
-    pairs = cKDTree(positions).query_pairs(2.0 * radius, output_type="ndarray")
-    neighbours: list[list[int]] = [[] for _ in range(n)]
-    for a, b in pairs:
-        neighbours[a].append(int(b))
-        neighbours[b].append(int(a))
-    colour = np.full(n, -1, dtype=np.int64)
-    for i in range(n):  # a loop over the (few hundred) sources, not over vertices
-        taken = {int(colour[j]) for j in neighbours[i] if colour[j] >= 0}
-        c = 0
-        while c in taken:
-            c += 1
-        colour[i] = c
-    return [np.flatnonzero(colour == c) for c in range(int(colour.max()) + 1)] if n else []
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray,
+                 exact: Callable[[np.ndarray, np.ndarray, np.ndarray, float], np.ndarray]):
+        self.vertices = np.asarray(vertices, dtype=np.float64)
+        self.faces = np.asarray(faces, dtype=np.int64)
+        self.exact = exact
+        edges = self.vertices[self.faces] - self.vertices[np.roll(self.faces, 1, axis=1)]
+        self.longest_edge = float(np.linalg.norm(edges, axis=2).max()) if self.faces.size else 0.0
+        self.tree = cKDTree(self.vertices)
+
+    def __call__(self, sources: np.ndarray, max_distance: float | None) -> np.ndarray:
+        if max_distance is None:
+            raise ValueError("a local run needs a radius")
+        sources = np.unique(np.asarray(sources, dtype=np.int64))
+        reach = self.tree.query_ball_point(self.vertices[sources], float(max_distance) + self.longest_edge)
+        inside = np.zeros(self.vertices.shape[0], dtype=bool)
+        inside[np.concatenate([np.asarray(r, dtype=np.int64) for r in reach])] = True
+        local_faces = self.faces[inside[self.faces].all(axis=1)]
+        kept = np.unique(local_faces)
+        local = np.full(self.vertices.shape[0], -1, dtype=np.int64)
+        local[kept] = np.arange(kept.size)
+        distance = np.full(self.vertices.shape[0], np.inf)
+        distance[sources] = 0.0
+        if local_faces.size:
+            distance[kept] = self.exact(self.vertices[kept], local[local_faces], local[sources], float(max_distance))
+        return distance
 
 
-def correct_matches(matched: np.ndarray, truth: np.ndarray, positions: np.ndarray, radius: float,
-                    exact_distance: ExactDistance) -> np.ndarray:
-    """Whether each matched vertex lies within geodesic ``radius`` of its query's ground-truth vertex.
+def balls(sources: np.ndarray, n_vertices: int, radius: float, exact_distance: ExactDistance) -> sp.csr_matrix:
+    """Boolean ``(len(sources), n_vertices)``: row i marks the vertices within geodesic ``radius`` of ``sources[i]``.
 
-    ``matched`` and ``truth`` are vertex indices on the same shape (``positions`` its vertices).
-    The matched vertices are run in groups more than ``2 * radius`` apart in space, one truncated
-    multi-source run per group: their balls are disjoint, so a truth vertex reached within
-    ``radius`` by a group's run, and within ``radius`` in space of its own matched vertex, is within
-    ``radius`` of that vertex.
+    One truncated exact run per source (a loop over features, not over vertices).
     """
-    matched = np.asarray(matched, dtype=np.int64)
+    rows = []
+    for source in np.asarray(sources, dtype=np.int64):
+        rows.append(np.flatnonzero(np.asarray(exact_distance(np.array([source]), radius)) <= radius))
+    indptr = np.concatenate([[0], np.cumsum([r.size for r in rows])]).astype(np.int64)
+    indices = np.concatenate(rows).astype(np.int64) if rows else np.zeros(0, dtype=np.int64)
+    return sp.csr_matrix((np.ones(indices.size, dtype=bool), indices, indptr), shape=(len(rows), n_vertices))
+
+
+def correct_matches(within: sp.csr_matrix, matched_rows: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Whether the ground-truth vertex ``truth[q]`` lies in the ball of candidate ``matched_rows[q]`` (see :func:`balls`)."""
+    matched_rows = np.asarray(matched_rows, dtype=np.int64)
     truth = np.asarray(truth, dtype=np.int64)
-    correct = np.zeros(matched.shape, dtype=bool)
-    if matched.size == 0:
-        return correct
-    positions = np.asarray(positions, dtype=np.float64)
-    sources, which = np.unique(matched, return_inverse=True)
-    near_in_space = np.linalg.norm(positions[truth] - positions[matched], axis=1) <= radius
-    for group in separated_groups(positions[sources], radius):
-        field = exact_distance(sources[group], radius)
-        mine = np.isin(which, group)
-        correct[mine] = near_in_space[mine] & (field[truth[mine]] <= radius)
-    return correct
+    if matched_rows.size == 0:
+        return np.zeros(0, dtype=bool)
+    return np.asarray(within[matched_rows, truth]).ravel().astype(bool)
 
 
 @dataclass(frozen=True)
