@@ -80,12 +80,10 @@ class DescriptorMatching:
         return np.asarray(output.points, dtype=np.int64)
 
     def prepare_null(self, null: ShapeContext, output: MethodOutput) -> None:
-        """Compute (and cache) what every pair of this null reads: the field to X's candidates, their balls."""
+        """Compute (and cache) what every pair of this null reads: the balls of radius R around X's candidates."""
         candidates = self._candidates(null, output)
         if candidates.size:
-            radius = self.radius * null.length_unit
-            null.geodesic_distance(candidates, max_distance=radius)
-            null.get(CandidateBalls(tuple(int(c) for c in candidates), radius))
+            null.get(CandidateBalls(tuple(int(c) for c in candidates), self.radius * null.length_unit))
 
     def compute(self, pair: ShapePair, null_output: MethodOutput, shape_output: MethodOutput) -> dict[str, float]:
         if null_output.descriptors is None or shape_output.descriptors is None:
@@ -112,10 +110,9 @@ class DescriptorMatching:
         if candidates.size == 0 or truth.size == 0:
             return _result(None, 0, 0, 0)
         radius = self.radius * pair.null.length_unit
-        field = pair.null.geodesic_distance(candidates, max_distance=radius)
-        relevant = int(np.sum(field[truth] <= radius))
-        nearest, ratio = mk.nearest_neighbour_ratio(f, g)
         within = pair.null.get(CandidateBalls(tuple(int(c) for c in candidates), radius))
+        relevant = int(np.count_nonzero(np.asarray(within[:, truth].sum(axis=0)).ravel()))  # some candidate within R
+        nearest, ratio = mk.nearest_neighbour_ratio(f, g)
         correct = mk.correct_matches(within, nearest, truth)
         return _result(mk.precision_recall(ratio, correct, relevant), truth.size, relevant, int(correct.sum()),
                        radius)
