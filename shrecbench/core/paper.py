@@ -63,6 +63,8 @@ SETTINGS: tuple[PaperSetting, ...] = (
 
 BY_NAME = {s.name: s for s in SETTINGS}
 WINNERS_TABLE = {"detector": 9, "descriptor": 16}
+METRICS = ("repeatability", "descriptor-distance")
+"""The paper's two metrics (Section 3); the reproduction computes only these."""
 ROW_TITLES = {**{CLASS_TITLES[c].lower(): CLASS_TITLES[c] for c in CLASSES}, "average": AVERAGE}
 """The CSV's lower-case row names -> the report's row titles."""
 

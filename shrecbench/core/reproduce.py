@@ -197,7 +197,7 @@ def reproduce(
         detectors=[s.spec for s in chosen if s.kind == "detector"],
         descriptors=[s.spec for s in chosen if s.kind == "descriptor"],
         data=dataset, out=out / "results", jobs=jobs, resume=True, nulls=list(nulls) if nulls else None,
-        progress=progress,
+        metrics=list(paper.METRICS), progress=progress,
     )
     seconds["evaluate"] = time.perf_counter() - clock
     say(f"[evaluate] {frame['shape'].nunique()} shapes x {len(chosen)} settings: {seconds['evaluate']:.1f} s")
