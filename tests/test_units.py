@@ -88,7 +88,7 @@ def test_the_same_data_set_in_other_units_gives_the_same_results(runs, setting, 
     mine, theirs = _values(frame, setting), _values(other, setting)
     assert list(mine.index) == list(theirs.index)
     # lengths in the results (the radius in mesh units) scale with the data; everything else is equal
-    length = mine.index.get_level_values("metric") == "radius"
+    length = mine.index.get_level_values("metric").isin(["radius", "matching_radius"])
     np.testing.assert_allclose(theirs[length].to_numpy(), factor * mine[length].to_numpy(), rtol=1e-6)
     # (a distance of two equal images is rounding noise, ~1e-18: hence the absolute floor)
     np.testing.assert_allclose(theirs[~length].to_numpy(), mine[~length].to_numpy(), rtol=1e-6, atol=1e-12)
