@@ -1,0 +1,141 @@
+"""Benchmark: the whole reproduction (``shrecbench reproduce``), cold and warm, per stage and peak memory.
+
+Runs ``python -m shrecbench reproduce`` in a child process on a fresh output directory (cold: no
+cache, the data set generated from the meshes), then again on the same directory (warm: every
+per-shape output and result is on disk, so only the tables, report and comparison are rebuilt).
+Prints the stage seconds of ``OUT/reproduce.json`` (dataset, evaluate, report, compare, total),
+the per-unit seconds of ``OUT/results/results.csv`` summed per setting (CPU-bound work, summed
+over the workers, so with ``--jobs 2`` their total is about twice the evaluate wall time), and the
+peak resident memory of the whole process tree (the reproduce process and its workers, sampled
+every 0.2 s from ``/proc``).
+
+``--tree DIR`` (repeatable) runs the same command on other source trees in the same run, e.g. a
+worktree of the previous release, and prints each figure as a ratio against the first tree, so
+that a change of load on the machine hits every tree alike.
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_reproduce.py \
+        --data /work/shared/data/tosca --nulls cat0 --jobs 2 [--settings H1,HK1] [--tree OLD_TREE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _tree_rss(pid: int) -> int:
+    """Resident bytes of ``pid`` and all its descendants (Linux ``/proc``)."""
+    children: dict[int, list[int]] = defaultdict(list)
+    rss: dict[int, int] = {}
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            fields = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children[int(fields[1])].append(int(entry))
+        rss[int(entry)] = int(fields[21]) * os.sysconf("SC_PAGE_SIZE")
+    total, stack = 0, [pid]
+    while stack:
+        p = stack.pop()
+        total += rss.get(p, 0)
+        stack.extend(children.get(p, []))
+    return total
+
+
+def run(tree: Path, args: argparse.Namespace, out: Path) -> dict:
+    """One ``reproduce`` run; returns its stage seconds, per-setting unit seconds and peak memory."""
+    cmd = [sys.executable, "-m", "shrecbench", "reproduce", "--data", args.data, "-o", str(out),
+           "--jobs", str(args.jobs), "--no-renderings", "--no-progress"]
+    if args.nulls:
+        cmd += ["--nulls", args.nulls]
+    if args.settings:
+        cmd += ["--settings", args.settings]
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        env.setdefault(var, "1")
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    peak = [0]
+
+    def sample() -> None:
+        while proc.poll() is None:
+            peak[0] = max(peak[0], _tree_rss(proc.pid))
+            time.sleep(0.2)
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    sampler.start()
+    _, err = proc.communicate()
+    sampler.join()
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"reproduce failed ({proc.returncode}) on {tree}:\n{err[-3000:]}")
+    stages = json.loads((out / "reproduce.json").read_text())["seconds"]
+    units: dict[str, float] = defaultdict(float)
+    seen: set[tuple[str, str]] = set()
+    with open(out / "results" / "results.csv", newline="") as handle:
+        for row in csv.DictReader(handle):
+            if (row["shape"], row["setting"]) not in seen and row["seconds"]:
+                seen.add((row["shape"], row["setting"]))
+                units[row["setting"]] += float(row["seconds"])
+    return {"wall": wall, "stages": stages, "units": dict(units), "peak_gib": peak[0] / 2**30}
+
+
+def show(label: str, result: dict, base: dict | None, units: bool = True) -> None:
+    def ratio(value: float, ref: float | None) -> str:
+        return f"  ({value / ref:.2f}x)" if ref else ""
+
+    print(f"\n{label}: wall {result['wall']:.1f} s{ratio(result['wall'], base and base['wall'])}, "
+          f"peak RSS {result['peak_gib']:.2f} GiB")
+    for stage, value in result["stages"].items():
+        print(f"  stage {stage:9} {value:8.1f} s{ratio(value, base and base['stages'].get(stage))}")
+    for setting, value in sorted(result["units"].items(), key=lambda kv: -kv[1]) if units else ():
+        print(f"  unit  {setting:9} {value:8.1f} s{ratio(value, base and base['units'].get(setting))}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", default=os.environ.get("SHRECBENCH_TOSCA", "/work/shared/data/tosca"))
+    parser.add_argument("--nulls", default="cat0", help="comma-separated null shapes ('' = all)")
+    parser.add_argument("--settings", default="", help="comma-separated settings ('' = all 14)")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--tree", action="append", default=[], help="another source tree to compare (repeatable)")
+    parser.add_argument("--no-warm", action="store_true", help="only the cold run")
+    parser.add_argument("--keep", help="keep the output directories under this folder")
+    args = parser.parse_args()
+    trees = [ROOT] + [Path(t).resolve() for t in args.tree]
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-reproduce-"))
+    print(f"reproduce --data {args.data} --nulls {args.nulls or 'all'} --settings {args.settings or 'all'} "
+          f"--jobs {args.jobs}; trees: {', '.join(map(str, trees))}")
+    try:
+        base_cold = base_warm = None
+        for i, tree in enumerate(trees):
+            out = work / f"tree{i}"
+            shutil.rmtree(out, ignore_errors=True)
+            cold = run(tree, args, out)
+            show(f"[{tree}] cold", cold, base_cold)
+            base_cold = base_cold or cold
+            if not args.no_warm:
+                warm = run(tree, args, out)
+                show(f"[{tree}] warm (same OUT; units were stored by the cold run)", warm, base_warm, units=False)
+                base_warm = base_warm or warm
+    finally:
+        if not args.keep:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
