@@ -44,3 +44,25 @@ def test_random_draws_differ_between_shapes_but_repeat_for_one():
     # but a scaled shape measured in the null's unit (the scale class) is another shape
     twice = sphere.with_vertices(sphere.vertices * 2.0)
     assert not np.array_equal(a, detector.detect(twice, ShapeContext(twice, length_unit=ShapeContext(sphere).length_unit)))
+
+
+def test_farthest_points_are_cached_on_the_context_and_its_disk_cache(tmp_path):
+    from shrecbench.core.geometry.geodesic import farthest_point_sampling
+    from shrecbench.testing import icosphere
+
+    sphere = icosphere(3)
+    detector = default_registry().create("detector", "fps", {"count": 12, "distance": "exact"})
+    first_ctx = ShapeContext(sphere, tmp_path)
+    points = detector.detect(sphere, first_ctx)
+    assert np.array_equal(points, detector.detect(sphere, first_ctx))
+    assert first_ctx.computed.get("FarthestPoints") == 1
+    again = ShapeContext(sphere, tmp_path)  # another worker: read from the disk cache
+    assert np.array_equal(points, detector.detect(sphere, again))
+    assert again.computed.get("FarthestPoints", 0) == 0
+    # the previous code path (no key), computed directly
+    plain = ShapeContext(sphere)
+    distance_from = lambda v: plain.geodesic_distance([v], memo=False)  # noqa: E731
+    sweep = int(np.argmax(np.linalg.norm(sphere.vertices - sphere.vertices.mean(axis=0), axis=1)))
+    first = int(np.argmax(np.nan_to_num(distance_from(sweep), posinf=-1.0)))
+    assert np.array_equal(points, farthest_point_sampling(distance_from, sphere.n_vertices, 12, first))
+    assert np.unique(points).size == 12

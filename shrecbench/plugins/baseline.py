@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import hashlib
+from dataclasses import dataclass
 
 import numpy as np
 
-from shrecbench.core import Mesh, Param, ShapeContext, hookimpl
+from shrecbench.core import ArrayKey, Mesh, Param, ShapeContext, hookimpl
 from shrecbench.core.geometry.geodesic import farthest_point_sampling
 
 SEED_STEP = 2.0**-10
@@ -72,13 +73,25 @@ class FarthestPointDetector:
         self.count, self.distance = count, distance
 
     def detect(self, mesh: Mesh, ctx: ShapeContext) -> np.ndarray:
+        return ctx.get(FarthestPoints(int(self.count), str(self.distance)))
+
+
+@dataclass(frozen=True)
+class FarthestPoints(ArrayKey):
+    """The points of :class:`FarthestPointDetector`, cached like every other detector's quantities."""
+
+    count: int
+    distance: str
+
+    def compute(self, ctx: ShapeContext) -> np.ndarray:
         if self.distance == "exact":
             distance_from = lambda v: ctx.geodesic_distance([v], memo=False)  # noqa: E731
         else:
             distance_from = ctx.heat_distance
-        sweep = int(np.argmax(np.linalg.norm(mesh.vertices - mesh.vertices.mean(axis=0), axis=1)))
+        vertices = ctx.mesh.vertices
+        sweep = int(np.argmax(np.linalg.norm(vertices - vertices.mean(axis=0), axis=1)))
         first = int(np.argmax(np.nan_to_num(distance_from(sweep), posinf=-1.0)))
-        return farthest_point_sampling(distance_from, mesh.n_vertices, self.count, first)
+        return farthest_point_sampling(distance_from, ctx.mesh.n_vertices, self.count, first)
 
 
 @hookimpl
