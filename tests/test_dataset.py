@@ -224,3 +224,66 @@ def test_cli_reports_bad_input_in_one_line(null_dir, tmp_path):
     result = runner.invoke(main, ["dataset", "generate", str(null_dir), str(tmp_path / "x"), "-p", "holes=3"])
     assert result.exit_code == 2 and "CLASS.NAME=VALUE" in result.output
     assert read_mesh(null_dir / "cow1.off").n_vertices == 2904
+
+
+def edge_face_counts(faces):
+    """How many faces use each undirected edge, counted one face at a time (independent of the code under test)."""
+    from collections import Counter
+
+    counts = Counter()
+    for a, b, c in faces.tolist():
+        for edge in ((a, b), (b, c), (c, a)):
+            counts[tuple(sorted(edge))] += 1
+    return counts
+
+
+@pytest.fixture
+def broken_ball():
+    """A closed ball with a fin (a third face on one edge, through a new vertex) and a duplicate face."""
+    from shrecbench.testing import icosphere
+
+    ball = icosphere(3, radius=50.0)
+    a, b, c = ball.faces[0].tolist()
+    fin_tip = ball.n_vertices
+    vertices = np.vstack([ball.vertices, (ball.vertices[a] + ball.vertices[b]) / 2 * 1.2])
+    faces = np.vstack([ball.faces, [[a, b, fin_tip]], ball.faces[10][[1, 2, 0]]])
+    return Mesh(vertices, faces, name="ball"), ball, (a, b)
+
+
+def test_a_null_shape_with_non_manifold_edges_is_repaired(broken_ball):
+    from shrecbench.core.generate import repair_null_shape
+
+    broken, ball, (a, b) = broken_ball
+    assert edge_face_counts(broken.faces)[tuple(sorted((a, b)))] == 3
+    repaired, repair = repair_null_shape(broken)
+    assert max(edge_face_counts(repaired.faces).values()) <= 2
+    assert repair == {"duplicate_faces": 1, "nonmanifold_edges": 1, "nonmanifold_faces": 3, "unreferenced_vertices": 1}
+    # the ball loses only the two faces on the fin's edge; the fin's tip goes with the fin
+    assert repaired.n_vertices == ball.n_vertices and repaired.n_faces == ball.n_faces - 2
+    assert np.array_equal(repaired.vertices, ball.vertices)
+    same, nothing = repair_null_shape(ball)
+    assert same is ball and nothing == {}
+
+
+def test_generation_repairs_a_non_manifold_null_shape_and_geodesics_run_on_it(tmp_path, broken_ball, caplog):
+    from shrecbench.core.errors import MeshError
+    from shrecbench.core.geometry.geodesic import exact_geodesic_distance
+
+    broken, ball, _ = broken_ball
+    with pytest.raises(MeshError, match="manifold"):
+        exact_geodesic_distance(broken.vertices, broken.faces, 0)
+    directory = tmp_path / "nulls"
+    write_mesh(broken, directory / "ball.off")
+    with caplog.at_level("WARNING"):
+        report = generate_dataset(directory, tmp_path / "out", classes=["noise", "holes"], strengths=[1])
+    assert report.ok, report.failed
+    assert any("repaired" in r.message for r in caplog.records)
+    dataset = Dataset.open(tmp_path / "out")
+    assert dataset.nulls["ball"].repair["nonmanifold_edges"] == 1
+    null = dataset.load_null("ball")
+    assert max(edge_face_counts(null.faces).values()) <= 2
+    distance = exact_geodesic_distance(null.vertices, null.faces, 0)
+    assert np.isfinite(distance).all() and distance.max() > 50.0  # farther than the radius: around the ball
+    for entry in dataset.shapes:
+        shape = dataset.load_shape(entry)
+        assert np.isfinite(exact_geodesic_distance(shape.vertices, shape.faces, 0)).all()

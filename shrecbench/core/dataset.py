@@ -63,6 +63,8 @@ class NullEntry:
     n_faces: int
     hash: str
     source: str = ""
+    repair: dict[str, int] = field(default_factory=dict)
+    """What generation removed to make the null shape edge-manifold (empty: nothing)."""
 
 
 @dataclass(frozen=True)
@@ -209,10 +211,10 @@ class DatasetWriter:
         self.manifest["complete"] = bool(complete)
         self._write_manifest()
 
-    def add_null(self, mesh: Mesh, source: str = "") -> NullEntry:
+    def add_null(self, mesh: Mesh, source: str = "", repair: dict[str, int] | None = None) -> NullEntry:
         rel = f"null/{mesh.name}.off"
         write_mesh(mesh, self.root / rel)
-        entry = NullEntry(mesh.name, rel, mesh.n_vertices, mesh.n_faces, mesh.content_hash, source)
+        entry = NullEntry(mesh.name, rel, mesh.n_vertices, mesh.n_faces, mesh.content_hash, source, dict(repair or {}))
         self.manifest["nulls"] = [n for n in self.manifest["nulls"] if n["name"] != mesh.name] + [asdict(entry)]
         self._write_manifest()
         return entry

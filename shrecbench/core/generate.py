@@ -128,6 +128,45 @@ def group_null_shapes(meshes: Mapping[Path, Mesh], nulls: Sequence[str] | None =
     return sorted(found, key=lambda n: natural_key(n.name))
 
 
+def repair_null_shape(mesh: Mesh) -> tuple[Mesh, dict[str, int]]:
+    """The mesh made edge-manifold as the paper prepared its null shapes, and what was dropped.
+
+    Duplicate faces (the same three corners, any order) are dropped first, keeping the first,
+    because a duplicate alone makes its three edges non-manifold; then every face on an edge
+    shared by more than two faces (which of them belongs is not decidable from the
+    connectivity, so none is kept: removing faces never makes another edge non-manifold), then
+    the vertices no face uses any more. The result has every edge on at most two faces, so exact
+    geodesics run on it. An empty dict when nothing needed repairing (the mesh is returned as is).
+    """
+    from .validate import nonmanifold_edges, remove_unreferenced
+
+    faces = mesh.faces
+    key = np.sort(faces, axis=1)
+    _, first = np.unique(key, axis=0, return_index=True)
+    keep = np.zeros(faces.shape[0], dtype=bool)
+    keep[first] = True
+    duplicates = int((~keep).sum())
+    bad = nonmanifold_edges(faces[keep]) if keep.any() else np.zeros((0, 2), dtype=np.int64)
+    dropped = 0
+    if bad.shape[0]:
+        n = mesh.n_vertices
+        bad_keys = bad[:, 0] * n + bad[:, 1]
+        kept = faces[keep]
+        sides = np.sort(np.stack([kept[:, [0, 1]], kept[:, [1, 2]], kept[:, [2, 0]]], axis=1), axis=2)
+        on_bad = np.isin(sides[:, :, 0] * n + sides[:, :, 1], bad_keys).any(axis=1)
+        index = np.flatnonzero(keep)
+        keep[index[on_bad]] = False
+        dropped = int(on_bad.sum())
+    if not duplicates and not dropped:
+        return mesh, {}
+    if not keep.any():
+        raise DatasetError(f"{mesh.name}: repairing its non-manifold edges leaves no face")
+    vertices, new_faces, _ = remove_unreferenced(mesh.vertices, faces[keep])
+    repair = {"duplicate_faces": duplicates, "nonmanifold_edges": int(bad.shape[0]),
+              "nonmanifold_faces": dropped, "unreferenced_vertices": mesh.n_vertices - vertices.shape[0]}
+    return Mesh(vertices, new_faces, name=mesh.name, source=mesh.source), repair
+
+
 @dataclass(frozen=True)
 class _Plugin:
     """A transformation class as the generator records it: name, where it comes from, its parameters."""
@@ -192,9 +231,9 @@ def _load(null: NullShape) -> tuple[Mesh, ShapeContext, tuple[Mesh, ...]]:
         def get(path: Path) -> Mesh:
             return _READ[path] if path in _READ else read_mesh(path, report=False)
 
-        mesh = get(null.path)
+        mesh = repair_null_shape(get(null.path))[0]
         mesh = Mesh(mesh.vertices, mesh.faces, name=null.name, source=mesh.source)
-        _LOADED[key] = (mesh, ShapeContext(mesh), tuple(get(p) for p in null.poses))
+        _LOADED[key] = (mesh, ShapeContext(mesh), tuple(repair_null_shape(get(p))[0] for p in null.poses))
     return _LOADED[key]
 
 
@@ -273,9 +312,10 @@ def generate_dataset(
     if not files:
         raise DatasetError(f"{null_dir}: no mesh files (.off, .obj, .ply, .stl, optionally .gz)")
     meshes: dict[Path, Mesh] = {}
+    repairs: dict[Path, dict[str, int]] = {}
     for path in files:
         try:
-            meshes[path] = read_mesh(path, report=False)
+            meshes[path], repairs[path] = repair_null_shape(read_mesh(path, report=False))
         except ShrecbenchError as exc:
             report.failed.append((path.name, str(exc)))
             say(f"{path.name}: FAILED: {exc}")
@@ -291,7 +331,12 @@ def generate_dataset(
         if old is None or old.hash != mesh.content_hash or not (writer.root / old.file).exists():
             if old is not None and old.hash != mesh.content_hash:
                 writer.drop_shapes(null.name)
-            writer.add_null(mesh, source=null.path.name)
+            writer.add_null(mesh, source=null.path.name, repair=repairs.get(null.path))
+        if repairs.get(null.path):
+            message = (f"{null.name}: repaired as the paper prepared its null shapes: "
+                       + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in repairs[null.path].items()) + " removed")
+            log.warning("%s", message)
+            say(message)
         say(f"{null.name}: {mesh.n_vertices} vertices, {len(null.poses)} other poses"
             + (f" ({', '.join(p.name.split('.')[0] for p in null.poses)})" if null.poses else ""))
         for plugin in plugins:
