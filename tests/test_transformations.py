@@ -111,30 +111,46 @@ def test_sampling_keeps_under_20_percent_with_small_correspondence_error(placeme
 
 
 def test_sampling_keeps_fewer_vertices_as_strength_grows(cow, cow_ctx):
-    kept = [transform("sampling", cow, s, ctx=cow_ctx).mesh.n_vertices for s in range(1, 6)]
+    kept = [transform("sampling", cow, s, ctx=cow_ctx, keep_at_1=0.5).mesh.n_vertices for s in range(1, 6)]
     assert all(a > b for a, b in zip(kept, kept[1:]))
     assert abs(kept[0] / cow.n_vertices - 0.5) < 0.01
 
 
+def tosca_unit(mesh):
+    """Mesh units per TOSCA unit, from the triangles' areas: sqrt(area) / 140 (TOSCA's sqrt(area))."""
+    return np.sqrt(face_areas(mesh.vertices, mesh.faces).sum()) / 140.0
+
+
 def test_noise_variance_grows_linearly_with_strength():
-    sphere = icosphere(5)  # 10,242 vertices, 30,726 coordinates
+    sphere = icosphere(5, radius=40.0)  # 10,242 vertices, 30,726 coordinates
     ctx = ShapeContext(sphere)
-    expected_unit = (0.1 * ctx.mean_edge_length) ** 2  # sigma = 0.1 mean edge lengths at strength 1
+    sigma = 0.3  # TOSCA units at strength 1
     for strength in range(1, 6):
-        result = transform("noise", sphere, strength, seed=strength, ctx=ctx)
+        result = transform("noise", sphere, strength, seed=strength, ctx=ctx, sigma=sigma)
         variance = np.var(result.mesh.vertices - sphere.vertices)
         # the sample variance of 30,726 normal draws is within 5% of the truth with overwhelming odds
-        assert variance == pytest.approx(strength * expected_unit, rel=0.05)
+        assert variance == pytest.approx(strength * (sigma * tosca_unit(sphere)) ** 2, rel=0.05)
+
+
+def test_noise_is_relative_to_the_size_of_the_shape_not_to_its_triangles():
+    coarse, fine = icosphere(3, radius=40.0), icosphere(5, radius=40.0)
+    spread = [np.std(transform("noise", m, 2, seed=1).mesh.vertices - m.vertices) for m in (coarse, fine)]
+    assert spread[0] == pytest.approx(spread[1], rel=0.05)  # same sphere, 16 times as many triangles
+    big = Mesh(fine.vertices * 1000.0, fine.faces, name="big")
+    moved = transform("noise", big, 2, seed=1).mesh.vertices - big.vertices
+    assert np.allclose(moved, 1000.0 * (transform("noise", fine, 2, seed=1).mesh.vertices - fine.vertices))
 
 
 def test_noise_along_normals_has_the_same_variance():
     sphere = icosphere(5)
     ctx = ShapeContext(sphere)
-    result = transform("noise", sphere, 4, seed=3, ctx=ctx, direction="normal")
+    result = transform("noise", sphere, 4, seed=3, ctx=ctx, direction="normal", sigma=0.3)
     displacement = result.mesh.vertices - sphere.vertices
     along = np.einsum("ij,ij->i", displacement, sphere.vertices)  # normals of the unit sphere are the positions
-    assert np.var(along) == pytest.approx(4 * (0.1 * ctx.mean_edge_length) ** 2, rel=0.05)
-    assert np.allclose(np.linalg.norm(np.cross(displacement, sphere.vertices), axis=1), 0, atol=1e-3 * ctx.mean_edge_length)
+    std = 2 * 0.3 * tosca_unit(sphere)
+    assert np.var(along) == pytest.approx(std**2, rel=0.05)
+    # across the normal: only the (tiny) difference between vertex normals and the sphere's positions
+    assert np.allclose(np.linalg.norm(np.cross(displacement, sphere.vertices), axis=1), 0, atol=5e-3 * std)
 
 
 def test_shot_noise_displaces_a_growing_fraction_far_along_the_normal(cow, cow_ctx):
@@ -172,7 +188,7 @@ def test_big_holes_are_separate_disks(cow, cow_ctx):
 
 
 def test_local_scale_grows_a_region_and_leaves_the_rest(cow, cow_ctx):
-    result = transform("localscale", cow, 5, seed=4, ctx=cow_ctx)
+    result = transform("localscale", cow, 5, seed=4, ctx=cow_ctx, step=0.15)
     moved = np.linalg.norm(result.mesh.vertices - cow.vertices, axis=1) > 0
     region = cow.faces[moved[cow.faces].all(axis=1)]
     assert 0 < face_areas(cow.vertices, region).sum() < 0.5 * cow_ctx.area

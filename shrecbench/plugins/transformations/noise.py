@@ -12,25 +12,28 @@ from .common import check_strength
 
 PARAMS = [
     Param("sigma", float, 0.1,
-          "standard deviation at strength 1, in mean edge lengths (the variance is strength * sigma^2)", low=0),
+          "standard deviation at strength 1, in TOSCA units (ctx.length_unit: sqrt(area) / 140); the variance "
+          "at strength s is s * sigma^2", low=0),
     Param("direction", str, "isotropic",
           "'isotropic': independent noise on x, y and z; 'normal': one Gaussian along the vertex normal",
           choices=("isotropic", "normal")),
 ]
-SUMMARY = "additive Gaussian noise, variance proportional to the strength (relative to the mean edge length)"
+SUMMARY = "additive Gaussian noise, variance proportional to the strength (in TOSCA units of the shape's size)"
 
 
-def noise_sigma(strength: int, sigma: float, mean_edge_length: float) -> float:
-    """Standard deviation of the noise at ``strength``: ``sigma * h * sqrt(strength)``."""
-    return float(sigma * mean_edge_length * np.sqrt(check_strength(strength)))
+def noise_sigma(strength: int, sigma: float, unit: float) -> float:
+    """Standard deviation of the noise at ``strength``: ``sigma * unit * sqrt(strength)``."""
+    return float(sigma * unit * np.sqrt(check_strength(strength)))
 
 
 class Noise:
     """Add zero-mean Gaussian displacements; the triangles and the correspondence are unchanged.
 
-    The variance at strength ``s`` is ``s * (sigma * h)^2`` with ``h`` the null shape's mean edge
-    length (per coordinate for ``isotropic`` noise, along the normal for ``normal`` noise), so it
-    grows linearly with the strength as the paper says.
+    The variance at strength ``s`` is ``s * (sigma * u)^2`` with ``u = ctx.length_unit`` (mesh
+    units per TOSCA unit), per coordinate for ``isotropic`` noise, along the normal for
+    ``normal`` noise: it grows linearly with the strength as the paper says, and it is the same
+    part of the shape whatever its triangulation (the paper's noise was in absolute units of
+    TOSCA-sized shapes, not relative to their edges).
     """
 
     def __init__(self, sigma: float, direction: str):
@@ -39,7 +42,7 @@ class Noise:
     def apply(
         self, null: Mesh, strength: int, rng: np.random.Generator, ctx: ShapeContext, poses: Sequence[Mesh] = ()
     ) -> TransformedShape:
-        std = noise_sigma(strength, self.sigma, ctx.mean_edge_length)
+        std = noise_sigma(strength, self.sigma, ctx.length_unit)
         if self.direction == "normal":
             displacement = rng.normal(0.0, std, null.n_vertices)[:, None] * ctx.vertex_normals
         else:
