@@ -12,7 +12,7 @@ from shrecbench.core import hookimpl
 
 from . import holes, isometry, localscale, microholes, noise, sampling, scale, shotnoise, topology
 
-VERSION = "1.0"
+VERSION = "1.1"
 """Version of the transformation algorithms; recorded in every data set's manifest."""
 
 CLASSES = {
