@@ -167,7 +167,7 @@ def weight_sd(metric: str, strength: int) -> float:
     return float(np.hypot(TOLERANCE[metric], rounding))
 
 
-def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict, pd.DataFrame]:
+def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict, pd.DataFrame] | None:
     """The amplitude minimizing the weighted squared residuals over all settings and strengths."""
     param, old, grid, table_class = GRID[klass]
     ours = raw[(raw["class"] == klass) & (raw["status"] == "ok")]
@@ -175,7 +175,8 @@ def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict,
     ours = ours.dropna()  # a (setting, strength) with a value at every grid amplitude evaluated
     amplitudes = np.array(sorted(ours.columns))
     if amplitudes.size < 2:
-        raise SystemExit(f"{klass}: fewer than two amplitudes evaluated")
+        print(f"{klass}: fewer than two amplitudes evaluated, not fitted")
+        return None
     target = paper[paper["table_class"] == table_class].set_index(["setting", "metric", "strength"])["paper"]
     ours = ours[ours.index.isin(target.index)]
     paper_values = target.loc[ours.index].to_numpy()
@@ -196,6 +197,8 @@ def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict,
     n = len(paper_values)
     old_in_grid = amplitudes[0] <= old <= amplitudes[-1]
     edge = "low" if np.argmin(losses) == 0 else ("high" if np.argmin(losses) == dense.size - 1 else "")
+    if losses.max() - losses.min() <= 1e-3 * losses.max():  # the amplitude changes nothing: keep the default
+        edge, best = "flat", float(old)
     summary = {
         "class": klass, "param": param, "old": old, "fitted": best, "grid": " ".join(label(a) for a in amplitudes),
         "edge": edge, "residuals": n,
@@ -217,6 +220,19 @@ def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict,
     return summary, detail
 
 
+def markdown(fit: pd.DataFrame) -> str:
+    """The fit as a Markdown table (for docs/transformations.md)."""
+    lines = ["| class | amplitude | old | grid | fitted | edge | RMS old -> fit | detectors old -> fit (points) "
+             "| descriptors old -> fit |", "|---|---|---|---|---|---|---|---|---|"]
+    for row in fit.itertuples():
+        lines.append(
+            f"| {row[1]} | `{row.param}` | {row.old:.4g} | {row.grid} | {row.fitted:.4g} | {row.edge or '-'} "
+            f"| {row.rms_old:.2f} -> {row.rms_fit:.2f} | {row.mean_detector_diff_old:+.1f} -> "
+            f"{row.mean_detector_diff_fit:+.1f} | {row.mean_descriptor_diff_old:+.3f} -> {row.mean_descriptor_diff_fit:+.3f} |"
+        )
+    return "\n".join(lines)
+
+
 def command_fit(args: argparse.Namespace) -> None:
     raw = pd.read_csv(OUT / "raw.csv")
     paper = paper_per_strength()
@@ -225,12 +241,16 @@ def command_fit(args: argparse.Namespace) -> None:
         if (raw["class"] == klass).sum() == 0:
             print(f"{klass}: not evaluated")
             continue
-        summary, detail = fit_class(klass, raw, paper)
+        fitted = fit_class(klass, raw, paper)
+        if fitted is None:
+            continue
+        summary, detail = fitted
         summaries.append(summary)
         details.append(detail)
     fit = pd.DataFrame(summaries)
     fit.to_csv(OUT / "fit.csv", index=False, float_format="%.6g")
     pd.concat(details).to_csv(OUT / "residuals.csv", index=False, float_format="%.6g")
+    (OUT / "fit.md").write_text(markdown(fit) + "\n")
     with pd.option_context("display.width", 200, "display.max_columns", 30):
         print(fit.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
 
