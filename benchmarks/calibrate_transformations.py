@@ -193,6 +193,13 @@ def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict,
 
     dense = np.exp(np.linspace(log_grid[0], log_grid[-1], 2001))
     losses = np.array([loss(a) for a in dense])
+    # sensitivity only (not adopted): the same fit with one setting left out at a time
+    settings = ours.index.get_level_values("setting")
+    without = {}
+    for left_out in sorted(set(settings)):
+        keep = np.asarray(settings != left_out)
+        partial = [float((((at(a)[keep] - paper_values[keep]) / sd[keep]) ** 2).sum()) for a in dense]
+        without[left_out] = float(dense[int(np.argmin(partial))])
     best = float(dense[int(np.argmin(losses))])
     n = len(paper_values)
     old_in_grid = amplitudes[0] <= old <= amplitudes[-1]
@@ -204,6 +211,7 @@ def fit_class(klass: str, raw: pd.DataFrame, paper: pd.DataFrame) -> tuple[dict,
         "edge": edge, "residuals": n,
         "loss_old": loss(old) if old_in_grid else np.nan, "loss_fit": loss(best),
         "rms_old": np.sqrt(loss(old) / n) if old_in_grid else np.nan, "rms_fit": np.sqrt(loss(best) / n),
+        "fit_without": " ".join(f"{k}:{label(v)}" for k, v in without.items()),
         "mean_detector_diff_old": np.nan, "mean_detector_diff_fit": np.nan,
         "mean_descriptor_diff_old": np.nan, "mean_descriptor_diff_fit": np.nan,
     }
