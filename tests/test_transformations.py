@@ -93,7 +93,7 @@ def test_scale_factors_are_exactly_the_papers(cow, cow_ctx):
 
 @pytest.mark.parametrize("placement", [False, True])
 def test_sampling_keeps_under_20_percent_with_small_correspondence_error(placement, cow, cow_ctx):
-    result = transform("sampling", cow, 5, ctx=cow_ctx, optimal_placement=placement)
+    result = transform("sampling", cow, 5, ctx=cow_ctx, optimal_placement=placement, keep_at_1=0.5)
     assert result.mesh.n_vertices < 0.2 * cow.n_vertices
     error = np.linalg.norm(result.mesh.vertices - cow.vertices[result.correspondence.to_null], axis=1)
     assert error.max() < 2 * cow_ctx.mean_edge_length

@@ -13,7 +13,7 @@ from .common import check_strength, length_unit
 from .kernels import area_weighted_choice, graph_distance, smoothstep
 
 PARAMS = [
-    Param("step", float, 0.15, "scale factor at strength s is 1 + s * step (1.15 ... 1.75 by default)", low=0, low_open=True),
+    Param("step", float, 1.06, "scale factor at strength s is 1 + s * step; calibrated to the paper's tables (docs/transformations.md)", low=0, low_open=True),
     Param("radius", float, 0.15,
           "geodesic radius of the region, in units of sqrt(surface area) (0.15 is about 22 on michael1)",
           low=0, low_open=True),
@@ -21,7 +21,7 @@ PARAMS = [
           "share of the radius scaled by the full factor; the factor then falls smoothly to 1 at the radius",
           low=0, high=1, high_open=True),
 ]
-SUMMARY = "local scale: a region around a random point scaled by 1 + 0.15 s, with a smooth fall-off"
+SUMMARY = "local scale: a region around a random point scaled by 1 + step * s, with a smooth fall-off"
 
 
 def local_scale_weights(distance: np.ndarray, radius: float, plateau: float) -> np.ndarray:

@@ -14,8 +14,8 @@ from .holes import cut
 from .kernels import disk_mask, local_edge_length, separated_centres
 
 PARAMS = [
-    Param("density", float, 0.0005,
-          "holes per vertex of the null shape at strength 1 (strength s: s times as many; 26 on michael1)",
+    Param("density", float, 0.0015,
+          "holes per vertex of the null shape at strength 1 (strength s: s times as many; 79 on michael1); calibrated, see docs/transformations.md",
           low=0, low_open=True),
     Param("radius", float, 0.5,
           "hole radius at strength 1, in local edge lengths (mean length of the edges at the centre); "

@@ -11,9 +11,9 @@ from shrecbench.core import Correspondence, Mesh, Param, ShapeContext, Transform
 from .common import check_strength
 
 PARAMS = [
-    Param("sigma", float, 0.1,
+    Param("sigma", float, 0.085,
           "standard deviation at strength 1, in TOSCA units (ctx.length_unit: sqrt(area) / 140); the variance "
-          "at strength s is s * sigma^2", low=0),
+          "at strength s is s * sigma^2; calibrated to the paper's tables (docs/transformations.md)", low=0),
     Param("direction", str, "isotropic",
           "'isotropic': independent noise on x, y and z; 'normal': one Gaussian along the vertex normal",
           choices=("isotropic", "normal")),

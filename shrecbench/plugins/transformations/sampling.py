@@ -13,7 +13,7 @@ from .common import check_strength
 from .kernels import closest_surface_vertices
 
 PARAMS = [
-    Param("keep_at_1", float, 0.5, "share of the null shape's vertices kept at strength 1", low=0, high=1, low_open=True),
+    Param("keep_at_1", float, 0.8, "share of the null shape's vertices kept at strength 1; calibrated to the paper's tables (docs/transformations.md)", low=0, high=1, low_open=True),
     Param("keep_at_5", float, 0.15,
           "share kept at strength 5 (the paper: fewer than 20%); strengths between are spaced geometrically",
           low=0, high=1, low_open=True),
