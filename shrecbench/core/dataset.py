@@ -140,30 +140,17 @@ class Dataset:
             raise DatasetError(f"{self.root}: no null shape {null!r}; have {', '.join(self.nulls)}")
         entry = self.nulls[null]
         path = self.null_path(null)
-        try:
-            mesh = read_mesh(path, name=null, report=False)
-        except MeshError as exc:
-            problem = exc.problem
-        else:
-            if not entry.hash or mesh.content_hash == entry.hash:
-                return mesh
-            problem = "its content differs from the manifest's hash (the file was altered)"
+        mesh, problem = _verified_read(path, null, entry.hash)
+        if mesh is not None:
+            return mesh
         source = f" from {entry.source}" if entry.source else ""
         raise DatasetError(f"{path}: {problem}; a null shape cannot be rebuilt from the data set: run "
                            f"'shrecbench dataset generate' again{source} into {self.root}")
 
     def load_shape(self, entry: ShapeEntry) -> Mesh:
         """A transformed shape, checked against the manifest's hash; a damaged one is regenerated (with a warning)."""
-        path = self.shape_path(entry)
-        try:
-            mesh = read_mesh(path, name=entry.id, report=False)
-        except MeshError as exc:
-            problem = exc.problem
-        else:
-            if not entry.hash or mesh.content_hash == entry.hash:
-                return mesh
-            problem = "its content differs from the manifest's hash (the file was altered)"
-        return self.regenerate(entry, problem).mesh
+        mesh, problem = _verified_read(self.shape_path(entry), entry.id, entry.hash)
+        return mesh if mesh is not None else self.regenerate(entry, problem).mesh
 
     def load_correspondence(self, entry: ShapeEntry) -> Correspondence:
         path = self.root / entry.correspondence
@@ -368,3 +355,14 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and not np.isfinite(value):
         return str(value)
     return value
+
+
+def _verified_read(path: Path, name: str, expected_hash: str | None) -> tuple[Mesh | None, str]:
+    """``(mesh, "")`` when ``path`` reads and matches ``expected_hash`` (if any), else ``(None, problem)``."""
+    try:
+        mesh = read_mesh(path, name=name, report=False)
+    except MeshError as exc:
+        return None, exc.problem
+    if not expected_hash or mesh.content_hash == expected_hash:
+        return mesh, ""
+    return None, "its content differs from the manifest's hash (the file was altered)"
