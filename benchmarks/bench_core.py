@@ -7,7 +7,7 @@ Run by hand (not a test)::
 On one mesh (default ``../shared/data/tosca/michael1.off``) it times, alternating ours and the
 baseline in the same process and reporting medians over ``--repeats`` runs:
 
-* loading: ``shrecbench.core.io.read_mesh`` vs ``trimesh.load(path, process=False)``;
+* loading: ``shrecbench.core.geometry.io.read_mesh`` vs ``trimesh.load(path, process=False)``;
 * Laplacian assembly: cotangent stiffness + lumped mass (``shrecbench.core.geometry.laplacian``)
   vs libigl's ``igl.cotmatrix`` + ``igl.massmatrix`` (barycentric);
 * k eigenpairs (default 100): ``spectrum.laplacian_eigenpairs`` vs
@@ -35,7 +35,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from shrecbench.core.geometry import laplacian, spectrum
-from shrecbench.core.io import read_mesh
+from shrecbench.core.geometry.io import read_mesh
 
 DEFAULT_MESH = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tosca" / "michael1.off"
 

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from shrecbench.core import ShapeContext, default_registry, read_mesh
 from shrecbench.plugins.salient import kernels
-from shrecbench.plugins.salient.keys import VertexTree
+from shrecbench.core import VertexTree
 from shrecbench.testing import tosca_dir
 
 

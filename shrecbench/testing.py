@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .core.mesh import Mesh
+from .core.geometry.mesh import Mesh
 
 
 def icosphere(subdivisions: int = 4, radius: float = 1.0) -> Mesh:
@@ -67,11 +67,11 @@ def check_plugin(kind: str, name: str, mesh: Mesh | None = None, registry=None) 
     """Build a registered detector or descriptor with its defaults and check its output on ``mesh``.
 
     Raises ``AssertionError`` with a message naming the plugin on the first violation; the checks
-    are the runner's own (:func:`shrecbench.core.validate.check_points` and ``check_descriptors``).
+    are the runner's own (:func:`shrecbench.core.geometry.validate.check_points` and ``check_descriptors``).
     """
-    from .core.context import ShapeContext
-    from .core.registry import default_registry
-    from .core.validate import OutputError, check_descriptors, check_points
+    from .core.geometry.context import ShapeContext
+    from .core.plugin.registry import default_registry
+    from .core.plugin.validate import OutputError, check_descriptors, check_points
 
     registry = registry or default_registry()
     info = registry.get(kind, name)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from shrecbench.core import Mesh, MeshError, read_mesh, write_mesh
-from shrecbench.core.validate import inspect_mesh
+from shrecbench.core.geometry.validate import inspect_mesh
 from shrecbench.testing import icosphere
 
 SQUARE_V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)

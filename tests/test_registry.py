@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from shrecbench.core import Param, ParameterError, PluginError, Registry, ShapeContext
-from shrecbench.core.params import ParamSpec
+from shrecbench.core.plugin.params import ParamSpec
 from shrecbench.testing import check_plugin, icosphere
 
 PLUGIN_SOURCE = textwrap.dedent(

@@ -24,11 +24,11 @@ from click.testing import CliRunner
 
 from shrecbench.cli import main
 from shrecbench.core import Correspondence, Mesh, read_mesh, write_mesh
-from shrecbench.core.dataset import Dataset, DatasetWriter
+from shrecbench.core.bench.dataset import Dataset, DatasetWriter
 from shrecbench.core.errors import ShrecbenchError
-from shrecbench.core.report.tables import winners_table
-from shrecbench.core.runner import evaluate
-from shrecbench.core.store import ResultsStore, read_table
+from shrecbench.core.bench.report.tables import winners_table
+from shrecbench.core.bench.runner import evaluate
+from shrecbench.core.bench.store import ResultsStore, read_table
 from shrecbench.testing import check_plugin, icosphere
 
 BAD = textwrap.dedent('''
@@ -177,7 +177,7 @@ def alive(pids: set[int]) -> set[int]:
 
 @pytest.mark.parametrize("name, word", [("nonfinite", "NaN"), ("nonfinite-inf", "infinite")])
 def test_1_nonfinite_descriptors_are_failures_naming_plugin_shape_and_problem(tmp_path, bad, name, word):
-    from shrecbench.core.jobs import build_registry
+    from shrecbench.core.bench.jobs import build_registry
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     frame = evaluate(descriptors=[name], data=data, out=tmp_path / "out", plugins=["sbbadplug"],
@@ -314,7 +314,7 @@ def test_4_resume_with_another_method_set_keeps_every_finished_unit_in_the_table
 
 
 def test_4_a_second_run_into_a_locked_out_names_the_holder(tmp_path, bad):
-    from shrecbench.core.store import StoreLocked
+    from shrecbench.core.bench.store import StoreLocked
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     out = tmp_path / "out"
@@ -383,7 +383,7 @@ def test_5_input_and_output_errors_are_one_line_with_exit_2(tmp_path):
 # -- 6: corruption is detected and healed --------------------------------------------------------------
 
 def test_6_an_altered_or_truncated_shape_is_regenerated_with_its_manifest_hash(tmp_path, caplog):
-    from shrecbench.core.generate import generate_dataset
+    from shrecbench.core.bench.generate import generate_dataset
 
     nulls = tmp_path / "nulls"
     nulls.mkdir()
@@ -433,7 +433,7 @@ def test_6_corrupt_stored_units_and_null_outputs_are_misses(tmp_path):
 # -- 7: rankings compare methods on the same shapes ----------------------------------------------------
 
 def test_7_a_method_that_failed_on_most_shapes_never_wins_on_shapes_it_did_not_finish(tmp_path, bad):
-    from shrecbench.core.report.tables import INCOMPLETE
+    from shrecbench.core.bench.report.tables import INCOMPLETE
 
     data = sphere_dataset(tmp_path / "data")
     frame = evaluate(["flaky", "random:count=10"], data=data, out=tmp_path / "out", plugins=["sbbadplug"],
@@ -472,7 +472,7 @@ def test_8_inspect_reports_every_file_and_topology(tmp_path):
 
 
 def test_8_inspect_counts_flipped_faces_and_nonmanifold_vertices():
-    from shrecbench.core.validate import inspect_mesh
+    from shrecbench.core.geometry.validate import inspect_mesh
 
     sphere = icosphere(2)
     faces = sphere.faces.copy()

@@ -14,9 +14,9 @@ from click.testing import CliRunner
 
 from shrecbench.cli import main
 from shrecbench.core import Correspondence, Mesh
-from shrecbench.core.dataset import CLASSES, DatasetWriter
-from shrecbench.core.report import tables
-from shrecbench.core.report.html import build_report
+from shrecbench.core.bench.dataset import CLASSES, DatasetWriter
+from shrecbench.core.bench.report import tables
+from shrecbench.core.bench.report.html import build_report
 from shrecbench.testing import icosphere
 
 # Table 1 of the paper (HK1), column "1": one value per class, and its Average row

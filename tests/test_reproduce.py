@@ -13,10 +13,10 @@ import pytest
 from click.testing import CliRunner
 
 from shrecbench.cli import main
-from shrecbench.core import paper
-from shrecbench.core.dataset import CLASS_TITLES, CLASSES
-from shrecbench.core.report import compare as comparing
-from shrecbench.core.report.tables import AVERAGE, MAIN_METRIC, STRENGTH_COLUMNS
+from shrecbench.core.bench import paper
+from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
+from shrecbench.core.bench.report import compare as comparing
+from shrecbench.core.bench.report.tables import AVERAGE, MAIN_METRIC, STRENGTH_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "reference"
@@ -29,13 +29,13 @@ def test_package_tables_equal_the_shared_reference():
     shared = SHARED / paper.TABLES_FILE
     if not shared.exists():
         pytest.skip("../shared/reference is not here")
-    packaged = ROOT / "shrecbench" / "core" / "data" / paper.TABLES_FILE
+    packaged = ROOT / "shrecbench" / "core" / "bench" / "data" / paper.TABLES_FILE
     assert packaged.read_bytes() == shared.read_bytes()
 
 
 def test_pyproject_ships_the_tables_as_package_data():
     text = (ROOT / "pyproject.toml").read_text()
-    assert re.search(r'\[tool\.setuptools\.package-data\][^\[]*"shrecbench\.core"\s*=\s*\[[^\]]*data/\*\.csv', text)
+    assert re.search(r'\[tool\.setuptools\.package-data\][^\[]*"shrecbench\.core\.bench"\s*=\s*\[[^\]]*data/\*\.csv', text)
 
 
 def test_published_table_layout_matches_the_paper():
@@ -75,7 +75,7 @@ def test_settings_are_paired_as_the_paper_pairs_them():
     assert specs["SI"] == "SI@SP2"  # Table 12: features detected by SP2, 205 points (Table 7's count)
     assert paper.names("detector") == ["HK1", "HK2", "H1", "H2", "H3", "SP1", "SP2", "SP3"]
     assert [s.table for s in paper.SETTINGS] == [1, 2, 3, 4, 5, 6, 7, 8, 10, 11, 12, 13, 14, 15]
-    from shrecbench.core.registry import default_registry
+    from shrecbench.core.plugin.registry import default_registry
 
     registry = default_registry()
     assert registry.get("descriptor", "SHK1").detector == "HK1"
@@ -248,8 +248,8 @@ def test_reproduce_on_the_embedded_default(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_reproduce_generates_the_data_set_from_meshes(tmp_path, monkeypatch):
-    from shrecbench.core.default_data import default_null_shapes
-    from shrecbench.core.io import write_mesh
+    from shrecbench.core.bench.default_data import default_null_shapes
+    from shrecbench.core.geometry.io import write_mesh
 
     meshes = tmp_path / "meshes"
     for mesh in default_null_shapes():
@@ -263,7 +263,7 @@ def test_reproduce_generates_the_data_set_from_meshes(tmp_path, monkeypatch):
     record = json.loads((out / "reproduce.json").read_text())
     assert record["source"] == str(meshes) and record["nulls"] == ["bunny"]
     assert Path(record["dataset"]) == out / "dataset" and (out / "dataset" / "manifest.json").exists()
-    from shrecbench.core.reproduce import rewrite_documents
+    from shrecbench.core.bench.reproduce import rewrite_documents
 
     notes = tmp_path / "notes.md"
     notes.write_text("## average-H1\n\nwritten by hand\n")

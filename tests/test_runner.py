@@ -17,10 +17,10 @@ import pytest
 from scipy.sparse.csgraph import dijkstra
 
 from shrecbench.core import Correspondence, Mesh, ShapeContext, read_mesh
-from shrecbench.core.dataset import Dataset, DatasetWriter
+from shrecbench.core.bench.dataset import Dataset, DatasetWriter
 from shrecbench.core.geometry import basic
-from shrecbench.core.report.tables import paper_table
-from shrecbench.core.runner import evaluate
+from shrecbench.core.bench.report.tables import paper_table
+from shrecbench.core.bench.runner import evaluate
 from shrecbench.testing import icosphere
 
 PLUGIN = textwrap.dedent('''
@@ -143,7 +143,7 @@ def test_a_plugin_exception_becomes_a_failure_row_and_the_run_goes_on(tmp_path, 
 def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch):
     import sbtestplug
 
-    from shrecbench.core import context
+    from shrecbench.core.geometry import context
 
     runs: list[tuple] = []
     original = context.Geodesic.compute
@@ -273,7 +273,7 @@ def test_random_points_score_what_their_density_predicts_and_far_below_fps(tmp_p
 
 
 def test_without_data_the_embedded_data_set_is_used(tmp_path, monkeypatch):
-    from shrecbench.core import default_data
+    from shrecbench.core.bench import default_data
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     monkeypatch.setattr(default_data, "default_dataset", lambda *a, **k: data)

@@ -9,7 +9,8 @@ from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 from shrecbench.core import Mesh, ShapeContext, default_registry
-from shrecbench.plugins.salient import kernels, neighbours
+from shrecbench.plugins.salient import kernels
+from shrecbench.core.geometry import neighbours
 from shrecbench.plugins.salient.keys import InhibitedSaliency, ScaleMaps
 from shrecbench.testing import check_plugin, icosphere
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from shrecbench.core import Mesh, ShapeContext, default_registry, read_mesh
-from shrecbench.core.dataset import CLASSES
-from shrecbench.core.default_data import default_null_shapes
+from shrecbench.core.bench.dataset import CLASSES
+from shrecbench.core.bench.default_data import default_null_shapes
 from shrecbench.core.geometry.basic import face_areas, unique_edges
-from shrecbench.core.validate import inspect_mesh, nonmanifold_edges
+from shrecbench.core.geometry.validate import inspect_mesh, nonmanifold_edges
 from shrecbench.plugins.transformations import kernels
 from shrecbench.testing import icosphere
 

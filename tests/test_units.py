@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 
 from shrecbench.core import ShapeContext, default_registry
-from shrecbench.core.dataset import Dataset, DatasetWriter
-from shrecbench.core.default_data import default_null_shapes
-from shrecbench.core.generate import generate_dataset
-from shrecbench.core.io import write_mesh
-from shrecbench.core.jobs import MetricSpec
-from shrecbench.core.runner import evaluate
-from shrecbench.core.store import ResultsStore
+from shrecbench.core.bench.dataset import Dataset, DatasetWriter
+from shrecbench.core.bench.default_data import default_null_shapes
+from shrecbench.core.bench.generate import generate_dataset
+from shrecbench.core.geometry.io import write_mesh
+from shrecbench.core.bench.jobs import MetricSpec
+from shrecbench.core.bench.runner import evaluate
+from shrecbench.core.bench.store import ResultsStore
 
 DETECTORS = ("HK1", "HK2", "H1", "H2", "H3", "SP1", "SP2", "SP3", "random", "fps")
 DESCRIPTORS = ("SHK1", "SHK2", "SI", "DHK1", "DHK2", "DHK3")
@@ -267,7 +267,7 @@ def test_area_weighted_spin_images_of_a_resampled_sphere_agree_without_normaliza
 def test_the_report_states_r_in_tosca_units_and_in_each_null_shapes_units():
     import pandas as pd
 
-    from shrecbench.core.report.content import radius_fact
+    from shrecbench.core.bench.report.content import radius_fact
 
     rows = [("michael1", "radius", 5.135), ("michael1", "radius_tosca", 5.0), ("cat0", "radius", 4.995),
             ("cat0", "radius_tosca", 5.0), ("cat0", "repeatability", 0.9)]

@@ -6,8 +6,8 @@ Each shape is transformed with the generator's seeds (seed 0), through the class
 """
 import sys, numpy as np
 from shrecbench.core import ShapeContext, default_registry, read_mesh
-from shrecbench.core.default_data import default_null_shapes
-from shrecbench.core.dataset import shape_seed
+from shrecbench.core.bench.default_data import default_null_shapes
+from shrecbench.core.bench.dataset import shape_seed
 meshes = {m.name: m for m in default_null_shapes()}
 meshes["cat0"] = read_mesh("/work/shared/data/tosca/cat0.off", report=False)
 for name in sys.argv[1].split(","):

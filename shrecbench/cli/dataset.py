@@ -7,9 +7,9 @@ from pathlib import Path
 
 import click
 
-from shrecbench.core.dataset import CLASS_TITLES, CLASSES
+from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
 from shrecbench.core.errors import DatasetError
-from shrecbench.core.params import parse_assignments
+from shrecbench.core.plugin.params import parse_assignments
 
 FIGURE_ORDER = ("isometry", "topology", "sampling", "localscale", "scale", "holes", "microholes", "noise", "shotnoise")
 """Left to right as in the paper's Figure 1."""
@@ -59,7 +59,7 @@ def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], st
     one whose name sorts first (michael1 before michael2 before michael11) is the null shape and
     the others are used by the isometry class. A re-run skips shapes already complete.
     """
-    from shrecbench.core.generate import generate_dataset
+    from shrecbench.core.bench.generate import generate_dataset
 
     from .options import split_ints
 
@@ -97,11 +97,11 @@ def show_command(data_dir: Path | None, null: str | None, strength: int, out: Pa
     DATA_DIR defaults to the embedded default data set. Welded vertices of the topology class are
     marked in red.
     """
-    from shrecbench.core.dataset import Dataset
-    from shrecbench.core.report.render import render_shapes
+    from shrecbench.core.bench.dataset import Dataset
+    from shrecbench.core.bench.report.render import render_shapes
 
     if data_dir is None:
-        from shrecbench.core.default_data import default_dataset
+        from shrecbench.core.bench.default_data import default_dataset
 
         data_dir = default_dataset()
     dataset = Dataset.open(data_dir)

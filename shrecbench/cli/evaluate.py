@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from shrecbench.core.executors import DEFAULT_UNIT_TIMEOUT
+from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
 
 
 @click.command("evaluate")
@@ -53,8 +53,8 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
     """
     import signal
 
-    from shrecbench.core.report.tables import MAIN_METRIC, average_points, failures, paper_table
-    from shrecbench.core.runner import Interrupted, evaluate
+    from shrecbench.core.bench.report.tables import MAIN_METRIC, average_points, failures, paper_table
+    from shrecbench.core.bench.runner import Interrupted, evaluate
 
     from .options import sigterm_as_interrupt, split_ints, split_settings, split_values
 
@@ -73,7 +73,7 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
         raise SystemExit(130) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
-    from shrecbench.core.store import ResultsStore
+    from shrecbench.core.bench.store import ResultsStore
 
     this_run = set((ResultsStore(out).read_run() or {}).get("methods", []))
     click.secho(f"{'setting':<28} {'metric':<20} {'average':>8} {'points':>7} {'failed':>7}", bold=True)
@@ -108,7 +108,7 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
 @click.option("--title", default="shrecbench report", show_default=True)
 def report_command(results, out, no_renderings, render_strength, title) -> None:  # type: ignore[no-untyped-def]
     """Write the report of a results directory (or results table): the paper's tables, plots, renderings."""
-    from shrecbench.core.report.html import build_report
+    from shrecbench.core.bench.report.html import build_report
 
     paths = build_report(results, out, renderings=not no_renderings, render_strength=render_strength, title=title)
     for kind, path in paths.items():

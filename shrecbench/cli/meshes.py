@@ -6,10 +6,10 @@ import json
 
 import click
 
-from shrecbench.core.context import ShapeContext
+from shrecbench.core.geometry.context import ShapeContext
 from shrecbench.core.errors import ShrecbenchError
-from shrecbench.core.io import read_mesh
-from shrecbench.core.validate import inspect_mesh
+from shrecbench.core.geometry.io import read_mesh
+from shrecbench.core.geometry.validate import inspect_mesh
 
 
 @click.command("inspect")

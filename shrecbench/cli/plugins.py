@@ -6,8 +6,8 @@ import json
 
 import click
 
-from shrecbench.core.protocols import KINDS
-from shrecbench.core.registry import default_registry
+from shrecbench.core.plugin.protocols import KINDS
+from shrecbench.core.plugin.registry import default_registry
 
 _PLURAL = {k + "s": k for k in KINDS}
 

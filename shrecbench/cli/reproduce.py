@@ -53,7 +53,7 @@ def reproduce_command(data, out, jobs, settings, nulls, doc, gaps, no_renderings
     effect, the winners against Tables 9 and 16, the paper's four findings, and the gaps to explain.
     A second run with the same OUT computes only what is missing.
     """
-    from shrecbench.core.reproduce import STAGES, reproduce
+    from shrecbench.core.bench.reproduce import STAGES, reproduce
 
     command = _command_line(click.get_current_context())
     result = reproduce(data=data, out=out, jobs=jobs, settings=_split(settings) or None, nulls=_split(nulls) or None,

@@ -16,8 +16,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..errors import MeshError
-from ..validate import nonmanifold_edges
+from shrecbench.core.errors import MeshError
+from shrecbench.core.geometry.validate import nonmanifold_edges
 
 
 def _as_sources(sources: np.ndarray | list[int] | int, n: int) -> np.ndarray:

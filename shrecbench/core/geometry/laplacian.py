@@ -11,9 +11,9 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from ..errors import MeshError
-from ..validate import nonmanifold_edges
-from .basic import face_areas
+from shrecbench.core.errors import MeshError
+from shrecbench.core.geometry.validate import nonmanifold_edges
+from shrecbench.core.geometry.basic import face_areas
 
 
 def _corner_cotangents(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

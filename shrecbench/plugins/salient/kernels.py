@@ -6,7 +6,7 @@ Euclidean balls, difference-of-Gaussians scale maps projected on the normals, It
 normalization, the inhibition of non-dominant values, and non-maximum suppression.
 
 Neighbourhoods are Euclidean balls, visited chunk by chunk of query vertices, each pair of
-vertices once (:func:`~shrecbench.plugins.salient.neighbours.half_ball_chunks`). Within a chunk
+vertices once (:func:`~shrecbench.core.geometry.neighbours.half_ball_chunks`). Within a chunk
 the Gaussian filter is a sparse matrix (rows = query vertices, columns = their neighbours,
 Gaussian weights) times the homogeneous positions ``[x, y, z, 1]``: the first three columns of
 the product are the weighted sums, the last the sum of the weights.
@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 from shrecbench.core import compiled_module
 
-from .neighbours import PAIR_BUDGET, half_ball_chunks, sort_into_annuli
+from shrecbench.core.geometry.neighbours import PAIR_BUDGET, half_ball_chunks, sort_into_annuli
 
 MAX_GRID_CELLS = 1 << 22
 """Largest dense grid the compiled kernels bucket the vertices in (its cell index takes 8 bytes

@@ -12,19 +12,9 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from scipy.spatial import cKDTree
-
-from shrecbench.core import ArrayKey, Key, ShapeContext
+from shrecbench.core import ArrayKey, ShapeContext, VertexTree
 
 from . import kernels
-
-
-@dataclass(frozen=True)
-class VertexTree(Key):
-    """A k-d tree (:class:`scipy.spatial.cKDTree`) of the mesh's vertex positions."""
-
-    def compute(self, ctx: ShapeContext) -> cKDTree:
-        return cKDTree(ctx.mesh.vertices)
 
 
 def _sigmas(ctx: ShapeContext, epsilon: float, n_scales: int) -> np.ndarray:

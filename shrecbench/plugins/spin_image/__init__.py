@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from shrecbench.core import Mesh, Param, ShapeContext, hookimpl, tosca_length_unit
-from shrecbench.plugins.salient.keys import VertexTree
+from shrecbench.core import Mesh, Param, ShapeContext, VertexTree, hookimpl, tosca_length_unit
 
 from . import kernels
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from shrecbench.plugins.salient.neighbours import PAIR_BUDGET, ball_chunks
+from shrecbench.core.geometry.neighbours import PAIR_BUDGET, ball_chunks
 
 
 def bilinear_accumulate(

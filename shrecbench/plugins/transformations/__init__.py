@@ -1,6 +1,6 @@
 """The nine transformation classes of SHREC'10 (section 2 of the paper), one module each.
 
-Each class is registered under its name in :data:`shrecbench.core.dataset.CLASSES`; its
+Each class is registered under its name in :data:`shrecbench.core.bench.dataset.CLASSES`; its
 ``apply(null, strength, rng, ctx, poses)`` returns the transformed mesh with its ground truth
 both ways. The numerical work is in :mod:`.kernels`; the choices where the paper is silent are
 documented in ``docs/transformations.md``.

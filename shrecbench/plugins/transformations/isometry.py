@@ -8,8 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from shrecbench.core import Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
-from shrecbench.core.context import Adjacency
+from shrecbench.core import Adjacency, Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength, length_unit
 from .kernels import SublevelSets, graph_distance, grow, relative_edge_change, rotation_matrices, smoothstep

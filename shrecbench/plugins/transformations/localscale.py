@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from shrecbench.core import Correspondence, Mesh, Param, ShapeContext, TransformedShape
-from shrecbench.core.context import Adjacency
+from shrecbench.core import Adjacency, Correspondence, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength, length_unit
 from .kernels import area_weighted_choice, graph_distance, smoothstep

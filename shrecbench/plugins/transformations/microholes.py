@@ -6,8 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from shrecbench.core import Mesh, Param, ShapeContext, TransformedShape
-from shrecbench.core.context import Adjacency
+from shrecbench.core import Adjacency, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength
 from .holes import cut

@@ -7,8 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shrecbench.core import Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
-from shrecbench.core.context import Adjacency
+from shrecbench.core import Adjacency, Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength, length_unit
 from .isometry import Protrusions, bend

@@ -22,10 +22,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
-from .diskcache import DiskCache
-from .geometry import basic, geodesic, laplacian, rings, spectrum
-from .mesh import Mesh
+from shrecbench.core.geometry.diskcache import DiskCache
+from shrecbench.core.geometry import basic, geodesic, laplacian, rings, spectrum
+from shrecbench.core.geometry.mesh import Mesh
 
 log = logging.getLogger(__name__)
 
@@ -139,6 +140,14 @@ class Adjacency(Key):
     def compute(self, ctx: "ShapeContext") -> sp.csr_matrix:
         weights = ctx.edge_lengths if self.weighted else None
         return basic.adjacency_matrix(ctx.mesh.n_vertices, ctx.edges, weights)
+
+
+@dataclass(frozen=True)
+class VertexTree(Key):
+    """A k-d tree (:class:`scipy.spatial.cKDTree`) of the mesh's vertex positions."""
+
+    def compute(self, ctx: "ShapeContext") -> cKDTree:
+        return cKDTree(ctx.mesh.vertices)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 ``generate_dataset(NULL_DIR, OUT_DIR)`` reads the meshes of ``NULL_DIR``, tells the null shapes
 from their other poses, and writes each null shape's transformed shapes with their ground truth
-through :class:`~shrecbench.core.dataset.DatasetWriter` (layout in :mod:`shrecbench.core.dataset`).
+through :class:`~shrecbench.core.bench.dataset.DatasetWriter` (layout in :mod:`shrecbench.core.bench.dataset`).
 
 * **Null shapes and poses.** Meshes with the same vertex count and the same *set* of triangles
   (order and orientation aside) are poses of one shape. In each such group the null shape is
@@ -32,11 +32,11 @@ from typing import Any
 
 import numpy as np
 
-from .context import ShapeContext
-from .dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, file_matches, _jsonable, shape_seed, write_shape_files
-from .errors import DatasetError, ShrecbenchError
-from .io import is_mesh_file, read_mesh
-from .mesh import Mesh
+from shrecbench.core.geometry.context import ShapeContext
+from shrecbench.core.bench.dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, file_matches, _jsonable, shape_seed, write_shape_files
+from shrecbench.core.errors import DatasetError, ShrecbenchError
+from shrecbench.core.geometry.io import is_mesh_file, read_mesh
+from shrecbench.core.geometry.mesh import Mesh
 
 log = logging.getLogger(__name__)
 
@@ -138,7 +138,7 @@ def repair_null_shape(mesh: Mesh) -> tuple[Mesh, dict[str, int]]:
     the vertices no face uses any more. The result has every edge on at most two faces, so exact
     geodesics run on it. An empty dict when nothing needed repairing (the mesh is returned as is).
     """
-    from .validate import nonmanifold_edges, remove_unreferenced
+    from shrecbench.core.geometry.validate import nonmanifold_edges, remove_unreferenced
 
     faces = mesh.faces
     key = np.sort(faces, axis=1)
@@ -239,7 +239,7 @@ def _load(null: NullShape) -> tuple[Mesh, ShapeContext, tuple[Mesh, ...]]:
 
 def _run_task(task: _Task, root: str, registry=None) -> list[_Outcome]:  # type: ignore[no-untyped-def]
     """Generate and write the shapes of one task; every failure becomes an outcome, never an exception."""
-    from .registry import default_registry
+    from shrecbench.core.plugin.registry import default_registry
 
     registry = registry or default_registry()
     outcomes = []
@@ -296,7 +296,7 @@ def generate_dataset(
     overrides. ``jobs > 1`` runs (null shape, class) tasks in that many worker processes (each
     limited to one BLAS thread). ``force`` regenerates shapes that are already complete.
     """
-    from .registry import default_registry
+    from shrecbench.core.plugin.registry import default_registry
 
     started = time.perf_counter()
     registry = registry or default_registry()

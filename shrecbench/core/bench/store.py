@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .errors import ShrecbenchError
-from .io import atomic_write_bytes
-from .protocols import MethodOutput
+from shrecbench.core.errors import ShrecbenchError
+from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.plugin.protocols import MethodOutput
 
 log = logging.getLogger(__name__)
 

@@ -22,10 +22,10 @@ from typing import Any
 
 import pluggy
 
-from . import hookspecs
-from .errors import PluginError
-from .params import Param, ParamSpec
-from .protocols import KINDS, PROTOCOLS
+from shrecbench.core.plugin import hookspecs
+from shrecbench.core.errors import PluginError
+from shrecbench.core.plugin.params import Param, ParamSpec
+from shrecbench.core.plugin.protocols import KINDS, PROTOCOLS
 
 ENTRY_POINT_GROUP = "shrecbench"
 

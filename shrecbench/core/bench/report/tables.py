@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..dataset import CLASS_TITLES, CLASSES, STRENGTHS
+from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES, STRENGTHS
 
 STRENGTH_COLUMNS = ["1"] + [f"\u2264{s}" for s in STRENGTHS[1:]]
 """The paper's column headers: strength 1, then cumulative up to 2, 3, 4 and 5."""

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..io import atomic_write_bytes
-from . import content
-from .content import Report, Table
-from .markdown import render_markdown
-from .tables import AVERAGE, formatted, style_of
+from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.bench.report import content
+from shrecbench.core.bench.report.content import Report, Table
+from shrecbench.core.bench.report.markdown import render_markdown
+from shrecbench.core.bench.report.tables import AVERAGE, formatted, style_of
 
 CSS = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2rem auto; max-width: 1100px;

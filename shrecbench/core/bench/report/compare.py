@@ -4,13 +4,13 @@ winners tables against Tables 9 and 16, the paper's four findings, and the gaps.
 Everything works on *paper-layout tables* (rows: the nine classes and Average; columns ``1, <=2,
 .., <=5``; repeatability in percent) keyed by the paper's setting names, so the same functions
 judge our results (:func:`tables_of_frame`) and the published values
-(:func:`shrecbench.core.paper.published_tables`).
+(:func:`shrecbench.core.bench.paper.published_tables`).
 
 * **Cells**: ours, paper, ours - paper, for every cell of every setting run.
 * **Setting average**: the Average row at ``<=5``.
 * **Class effect**: per class, the mean over the settings of one kind of (ours - paper) at ``<=5``
   (detectors and descriptors separately).
-* **Winners**: :func:`~shrecbench.core.report.tables.winners_of` on our tables (best at the
+* **Winners**: :func:`~shrecbench.core.bench.report.tables.winners_of` on our tables (best at the
   paper's two decimals, ties joined with ``/``) against Tables 9 and 16, cell by cell. A cell is
   *equal* when the names are identical; it *contains* the paper's winner when that is one of our
   tied winners. Judged only when every setting of the kind was run.
@@ -39,9 +39,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .. import paper
-from ..dataset import CLASS_TITLES, CLASSES
-from .tables import AVERAGE, MAIN_METRIC, STRENGTH_COLUMNS, paper_table, winners_of
+from shrecbench.core.bench import paper
+from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
+from shrecbench.core.bench.report.tables import AVERAGE, MAIN_METRIC, STRENGTH_COLUMNS, paper_table, winners_of
 
 LAST = STRENGTH_COLUMNS[-1]
 """The column ``<=5``: every strength."""

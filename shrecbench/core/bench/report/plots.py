@@ -10,11 +10,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from ..dataset import CLASS_TITLES, CLASSES, STRENGTHS
-from .tables import style_of
+from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES, STRENGTHS
+from shrecbench.core.bench.report.tables import style_of
 
 if TYPE_CHECKING:
-    from ..dataset import Dataset
+    from shrecbench.core.bench.dataset import Dataset
 
 
 def per_strength(frame: pd.DataFrame, setting: str, metric: str) -> pd.DataFrame:
@@ -90,7 +90,7 @@ def detection_panels(
     strength: int = 5,
 ) -> Path | None:
     """The null shape and one transformed shape per class (at ``strength``, else the strongest there is), with points."""
-    from .render import render_shapes
+    from shrecbench.core.bench.report.render import render_shapes
 
     entries = {}
     for entry in dataset.select(nulls=[null]):

@@ -6,12 +6,12 @@
    turned into the benchmark's data set in ``OUT/dataset`` (shapes already there are kept); a
    ``data`` directory that already is a data set (it has a manifest) is used as it is. With
    neither, the embedded default data set is used, and the caller is told where TOSCA is found.
-2. **evaluate**: the settings paired as the paper pairs them (:data:`shrecbench.core.paper.SETTINGS`)
-   by :func:`shrecbench.core.runner.evaluate` into ``OUT/results`` (always resumed: a re-run
+2. **evaluate**: the settings paired as the paper pairs them (:data:`shrecbench.core.bench.paper.SETTINGS`)
+   by :func:`shrecbench.core.bench.runner.evaluate` into ``OUT/results`` (always resumed: a re-run
    computes only what is missing or changed).
-3. **report**: :func:`shrecbench.core.report.html.build_report` into ``OUT/report`` (the tables,
+3. **report**: :func:`shrecbench.core.bench.report.html.build_report` into ``OUT/report`` (the tables,
    the winners tables, plots, renderings).
-4. **compare**: :mod:`shrecbench.core.report.compare` against the published values, written as
+4. **compare**: :mod:`shrecbench.core.bench.report.compare` against the published values, written as
    ``OUT/comparison.md`` (also ``docs/results.md`` when asked), ``OUT/comparison.csv`` (every
    cell) and ``OUT/comparison.json`` (averages, class effect, winners, findings, gaps, timings).
 
@@ -33,11 +33,11 @@ from typing import Any
 
 import pandas as pd
 
-from . import paper
-from .dataset import MANIFEST, Dataset
-from .errors import DatasetError
-from .io import atomic_write_bytes
-from .report import compare as comparing
+from shrecbench.core.bench import paper
+from shrecbench.core.bench.dataset import MANIFEST, Dataset
+from shrecbench.core.errors import DatasetError
+from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.bench.report import compare as comparing
 
 log = logging.getLogger(__name__)
 
@@ -78,7 +78,7 @@ def prepare_dataset(source: Path | None, out: Path, nulls: Sequence[str] | None,
                     say: Callable[[str], None]) -> tuple[Path, bool]:
     """The data set directory to evaluate, and whether it is the embedded default."""
     if source is None:
-        from .default_data import default_dataset
+        from shrecbench.core.bench.default_data import default_dataset
 
         say(TOSCA_WHERE)
         say(EMBEDDED_NOTE)
@@ -87,7 +87,7 @@ def prepare_dataset(source: Path | None, out: Path, nulls: Sequence[str] | None,
         return source, False
     if not source.is_dir():
         raise DatasetError(f"{source}: no such directory of TOSCA meshes")
-    from .generate import generate_dataset
+    from shrecbench.core.bench.generate import generate_dataset
 
     target = out / "dataset"
     report = generate_dataset(source, target, nulls=list(nulls) if nulls else None, jobs=jobs)
@@ -175,8 +175,8 @@ def reproduce(
     """
     from shrecbench import __version__
 
-    from .report.html import build_report
-    from .runner import evaluate
+    from shrecbench.core.bench.report.html import build_report
+    from shrecbench.core.bench.runner import evaluate
 
     started = time.perf_counter()
     started_at = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
@@ -231,7 +231,7 @@ def reproduce(
 def rewrite_documents(out: str | os.PathLike[str], doc: str | os.PathLike[str] | None = None,
                       gaps: str | os.PathLike[str] | None = None) -> dict[str, Path]:
     """Write the comparison of a finished ``reproduce`` run in ``out`` again (e.g. after editing the gap notes)."""
-    from .report.content import load_results
+    from shrecbench.core.bench.report.content import load_results
 
     out = Path(out)
     try:

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import atomic_write_bytes
+from shrecbench.core.geometry.files import atomic_write_bytes
 
 log = logging.getLogger(__name__)
 

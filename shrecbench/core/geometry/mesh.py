@@ -30,7 +30,7 @@ class Mesh:
 
     Both arrays are read-only, so a mesh can be shared between caches, threads and plugins
     without defensive copies. Construct through :func:`Mesh.from_arrays` (which validates)
-    or :func:`shrecbench.core.io.read_mesh`.
+    or :func:`shrecbench.core.geometry.io.read_mesh`.
     """
 
     vertices: np.ndarray
@@ -46,8 +46,8 @@ class Mesh:
     def from_arrays(
         cls, vertices: np.ndarray, faces: np.ndarray, name: str = "mesh", source: str | None = None
     ) -> "Mesh":
-        """Validate ``vertices`` and ``faces`` (see :mod:`shrecbench.core.validate`) and build a mesh."""
-        from .validate import check_arrays
+        """Validate ``vertices`` and ``faces`` (see :mod:`shrecbench.core.geometry.validate`) and build a mesh."""
+        from shrecbench.core.geometry.validate import check_arrays
 
         vertices, faces = check_arrays(vertices, faces, source or name)
         return cls(vertices, faces, name=name, source=source)

@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..dataset import Dataset
-from ..errors import DatasetError, ShrecbenchError
-from ..store import ResultsStore, read_table, slug
-from . import plots, tables
+from shrecbench.core.bench.dataset import Dataset
+from shrecbench.core.errors import DatasetError, ShrecbenchError
+from shrecbench.core.bench.store import ResultsStore, read_table, slug
+from shrecbench.core.bench.report import plots, tables
 
 log = logging.getLogger(__name__)
 

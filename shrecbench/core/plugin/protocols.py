@@ -14,17 +14,17 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
-from .mesh import Mesh
+from shrecbench.core.geometry.mesh import Mesh
 
 if TYPE_CHECKING:
-    from .context import ShapeContext
+    from shrecbench.core.geometry.context import ShapeContext
 
 
 @runtime_checkable
 class Detector(Protocol):
     """Finds feature points: ``detect(mesh, ctx)`` returns vertex indices ``(k,)`` of ``mesh``.
 
-    ``ctx`` is ``mesh``'s :class:`~shrecbench.core.context.ShapeContext`: take every expensive
+    ``ctx`` is ``mesh``'s :class:`~shrecbench.core.geometry.context.ShapeContext`: take every expensive
     quantity (rings, Laplacians, eigenpairs, geodesics) from it.
     """
 

@@ -16,9 +16,9 @@ Each hook receives a ``register`` callable; call it once per name you provide::
 
 * ``name``: how users address it (``--detector NAME``); unique across all plugins.
 * ``factory``: called as ``factory(**params)`` with validated parameters; returns an object
-  satisfying the kind's protocol (:mod:`shrecbench.core.protocols`).
+  satisfying the kind's protocol (:mod:`shrecbench.core.plugin.protocols`).
 * ``summary``: one line for ``shrecbench list``.
-* ``params``: the :class:`~shrecbench.core.params.Param` declarations the factory accepts.
+* ``params``: the :class:`~shrecbench.core.plugin.params.Param` declarations the factory accepts.
 * ``preset``: parameter values that define this named setting (e.g. ``H1`` is ``harris3d`` with
   a preset); they replace the declared defaults and can still be overridden by the user.
 * ``version``: the method's own version (defaults to its distribution's version).
@@ -58,7 +58,7 @@ def shrecbench_register_transformations(register):  # type: ignore[no-untyped-de
     """Register transformation classes: ``register(name, factory, summary=..., params=...)``.
 
     A transformation's ``apply(null, strength, rng, ctx, poses)`` returns a
-    :class:`~shrecbench.core.protocols.TransformedShape`.
+    :class:`~shrecbench.core.plugin.protocols.TransformedShape`.
     """
 
 

@@ -33,11 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .dataset import CLASSES, MANIFEST, STRENGTHS
-from .errors import DatasetError
-from .io import read_mesh, write_mesh
-from .mesh import Mesh
-from .validate import inspect_mesh
+from shrecbench.core.bench.dataset import CLASSES, MANIFEST, STRENGTHS
+from shrecbench.core.errors import DatasetError
+from shrecbench.core.geometry.io import read_mesh, write_mesh
+from shrecbench.core.geometry.mesh import Mesh
+from shrecbench.core.geometry.validate import inspect_mesh
 
 log = logging.getLogger(__name__)
 
@@ -102,7 +102,7 @@ def boundary_edge_count(faces: np.ndarray) -> int:
 
 def check_usable(mesh: Mesh) -> None:
     """Raise :class:`DatasetError` unless the mesh is one closed two-manifold component."""
-    from .validate import nonmanifold_edges
+    from shrecbench.core.geometry.validate import nonmanifold_edges
 
     report = inspect_mesh(mesh.vertices, mesh.faces, mesh.name)
     problems = []
@@ -164,8 +164,8 @@ def _is_complete(dataset: Path) -> bool:
         return False
     if len(shapes) != len(SAMPLES) * len(CLASSES) * len(STRENGTHS):
         return False
-    from .dataset import _jsonable
-    from .registry import default_registry
+    from shrecbench.core.bench.dataset import _jsonable
+    from shrecbench.core.plugin.registry import default_registry
 
     registry = default_registry()
     current = {}
@@ -185,7 +185,7 @@ def default_dataset(cache: str | os.PathLike[str] | None = None, progress=None) 
     with _locked(home / ".lock"):
         if _is_complete(dataset):
             return dataset
-        from .generate import generate_dataset
+        from shrecbench.core.bench.generate import generate_dataset
 
         log.warning("generating the default data set (once) into %s", dataset)
         nulls = home / "nulls"

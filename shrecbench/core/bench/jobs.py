@@ -18,15 +18,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import DatasetError, ParameterError
-from .mesh import Mesh
-from .protocols import MethodOutput
-from .validate import check_descriptors, check_points
+from shrecbench.core.errors import DatasetError, ParameterError
+from shrecbench.core.geometry.mesh import Mesh
+from shrecbench.core.plugin.protocols import MethodOutput
+from shrecbench.core.plugin.validate import check_descriptors, check_points
 
 if TYPE_CHECKING:
-    from .context import ShapeContext
-    from .dataset import ShapeEntry
-    from .registry import Registry
+    from shrecbench.core.geometry.context import ShapeContext
+    from shrecbench.core.bench.dataset import ShapeEntry
+    from shrecbench.core.plugin.registry import Registry
 
 log = logging.getLogger(__name__)
 
@@ -208,9 +208,9 @@ def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
     """A fresh registry of the installed plugins plus the importable modules ``plugins``."""
     import importlib
 
-    from .registry import Registry
+    from shrecbench.core.plugin.registry import Registry
 
-    from .errors import PluginError
+    from shrecbench.core.errors import PluginError
 
     registry = Registry.discover()
     for name in plugins:
@@ -284,10 +284,10 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
 
     Outputs already in the store are read, not recomputed. Returns what was done.
     """
-    from .context import ShapeContext
-    from .dataset import Dataset
-    from .executors import limited_threads
-    from .store import ResultsStore
+    from shrecbench.core.geometry.context import ShapeContext
+    from shrecbench.core.bench.dataset import Dataset
+    from shrecbench.core.bench.executors import limited_threads
+    from shrecbench.core.bench.store import ResultsStore
 
     config = job.config
     with limited_threads(config.threads):
@@ -331,11 +331,11 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     """Score each method of ``job`` on its transformed shape; store each unit's record as it finishes."""
     import time
 
-    from .context import ShapeContext
-    from .dataset import Dataset
-    from .executors import limited_threads
-    from .protocols import ShapePair
-    from .store import FORMAT, ResultsStore
+    from shrecbench.core.geometry.context import ShapeContext
+    from shrecbench.core.bench.dataset import Dataset
+    from shrecbench.core.bench.executors import limited_threads
+    from shrecbench.core.plugin.protocols import ShapePair
+    from shrecbench.core.bench.store import FORMAT, ResultsStore
 
     config = job.config
     records: list[dict[str, Any]] = []

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .content import Report
-from .tables import markdown_table
+from shrecbench.core.bench.report.content import Report
+from shrecbench.core.bench.report.tables import markdown_table
 
 
 def render_markdown(report: Report) -> str:

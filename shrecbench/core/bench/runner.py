@@ -1,12 +1,12 @@
 """The evaluation runner: any detectors and descriptors over a data set, in parallel, resumable.
 
 :func:`evaluate` plans the run (which (shape, method) units are not in the results store yet),
-runs one :class:`~shrecbench.core.jobs.NullJob` per null shape (detection and description on
+runs one :class:`~shrecbench.core.bench.jobs.NullJob` per null shape (detection and description on
 the null, and the geodesic fields every pair of that null shares, kept in the disk cache), then
-one :class:`~shrecbench.core.jobs.ShapeJob` per transformed shape as soon as its null is ready.
+one :class:`~shrecbench.core.bench.jobs.ShapeJob` per transformed shape as soon as its null is ready.
 Each finished unit is written to the store at once; a plugin exception becomes a failure row and
 the run goes on. The result is one tidy :class:`pandas.DataFrame` (see
-:data:`shrecbench.core.store.COLUMNS`), also written as CSV or Parquet.
+:data:`shrecbench.core.bench.store.COLUMNS`), also written as CSV or Parquet.
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from typing import Any
 
 import pandas as pd
 
-from .dataset import CLASSES, MANIFEST, STRENGTHS, Dataset
-from .errors import DatasetError, ParameterError, PluginError, ShrecbenchError
-from .executors import (
+from shrecbench.core.bench.dataset import CLASSES, MANIFEST, STRENGTHS, Dataset
+from shrecbench.core.errors import DatasetError, ParameterError, PluginError, ShrecbenchError
+from shrecbench.core.bench.executors import (
     DEFAULT_UNIT_TIMEOUT,
     InlineExecutor,
     IsolatedExecutor,
@@ -34,7 +34,7 @@ from .executors import (
     threads_per_worker,
     worker_environment,
 )
-from .jobs import (
+from shrecbench.core.bench.jobs import (
     MethodSpec,
     MetricSpec,
     NullJob,
@@ -47,8 +47,8 @@ from .jobs import (
     run_shape_job,
     unit_key,
 )
-from .registry import Registry
-from .store import FORMAT, ResultsStore, records_to_frame
+from shrecbench.core.plugin.registry import Registry
+from shrecbench.core.bench.store import FORMAT, ResultsStore, records_to_frame
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +89,7 @@ def resolve_dataset(
     (only the selected classes and strengths; shapes already there are kept).
     """
     if data is None:
-        from .default_data import default_dataset
+        from shrecbench.core.bench.default_data import default_dataset
 
         return Path(default_dataset())
     path = Path(data)
@@ -102,7 +102,7 @@ def resolve_dataset(
         return path
     if not path.is_dir():
         raise DatasetError(f"{path}: no such data set directory")
-    from .io import is_mesh_file
+    from shrecbench.core.geometry.io import is_mesh_file
 
     if not any(p.is_file() and is_mesh_file(p) for p in path.iterdir()):
         raise DatasetError(f"{path}: neither a data set (no {MANIFEST}) nor a directory of meshes")
@@ -117,7 +117,7 @@ def generate_from_meshes(
     jobs: int = 1,
 ) -> Path:
     """Generate the benchmark's transformed shapes of the meshes in ``source`` into ``target``."""
-    from .generate import generate_dataset
+    from shrecbench.core.bench.generate import generate_dataset
 
     log.warning("%s holds plain meshes: generating a data set from them into %s", source, target)
     report = generate_dataset(source, target, classes=classes, strengths=strengths, jobs=jobs)
@@ -300,7 +300,7 @@ def _null_crashed(job: NullJob, plan_: Plan, exc: WorkerDied) -> NullJob | None:
     """Store the crash as the failure of the method it hit on the null shape; the job to run again."""
     from dataclasses import replace
 
-    from .jobs import _ordered, null_key
+    from shrecbench.core.bench.jobs import _ordered, null_key
 
     registry = build_registry(job.config.plugins)
     store = ResultsStore(job.config.store)
@@ -329,7 +329,7 @@ def _shape_crashed(job: ShapeJob, plan_: Plan, exc: WorkerDied) -> tuple[list[di
 
 def _failure_record(job: ShapeJob, plan_: Plan, spec: MethodSpec, key: str, error: str) -> dict[str, Any]:
     """The record of a unit that failed outside the job's own error handling (NaN for each of its metrics)."""
-    from .jobs import _metrics, applies, method_name
+    from shrecbench.core.bench.jobs import _metrics, applies, method_name
 
     registry = build_registry(job.config.plugins)
     metrics = {m.name: {"params": mid["params"], "version": mid["version"], "values": {m.name: float("nan")}}

@@ -19,9 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import MeshError
-from .mesh import Mesh
-from .validate import check_arrays, inspect_mesh
+from shrecbench.core.errors import MeshError
+from shrecbench.core.geometry.mesh import Mesh
+from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.geometry.validate import check_arrays, inspect_mesh
 
 log = logging.getLogger(__name__)
 
@@ -56,7 +57,7 @@ def is_mesh_file(path: str | os.PathLike[str]) -> bool:
 def read_mesh(path: str | os.PathLike[str], name: str | None = None, *, report: bool = True) -> Mesh:
     """Read and validate a mesh; ``name`` defaults to the file name without suffixes.
 
-    Survivable problems (see :mod:`shrecbench.core.validate`) are logged as a warning when
+    Survivable problems (see :mod:`shrecbench.core.geometry.validate`) are logged as a warning when
     ``report`` is true.
     """
     path = Path(path)
@@ -241,42 +242,3 @@ def _format_with_pymeshlab(mesh: Mesh, fmt: str) -> bytes:
             options = {"save_vertex_color": False}
         meshset.save_current_mesh(str(local), **options)
         return local.read_bytes()
-
-
-def current_umask() -> int:
-    """The process's file-creation mask (read without changing it where the system allows)."""
-    try:
-        with open("/proc/self/status") as status:
-            for line in status:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
-def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
-    """Write to a temporary file beside ``path``, flush it to disk, then rename it into place.
-
-    The file gets the mode a plain ``open`` would give it (``0666`` less the umask), not the
-    temporary file's private ``0600``, so data sets and results can be shared. A failed write
-    (a full disk, say) removes the temporary file and leaves ``path`` as it was.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~current_umask())
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..mesh import Mesh
+from shrecbench.core.geometry.mesh import Mesh
 
 
 def _camera(vertices: np.ndarray, azimuth: float | None) -> np.ndarray:

@@ -107,7 +107,7 @@ class WorkerDied(Exception):
     """The worker running a job crashed, was killed, or ran past the unit time limit.
 
     ``unit`` is the ``(shape, setting)`` the job last announced (see
-    :func:`shrecbench.core.jobs.announce`), ``None`` if it died before announcing one.
+    :func:`shrecbench.core.bench.jobs.announce`), ``None`` if it died before announcing one.
     """
 
     def __init__(self, unit: tuple[str, str] | None, reason: str):
@@ -146,7 +146,7 @@ class _Worker:
         env = dict(os.environ)
         env.update({name: str(threads) for name in THREAD_VARIABLES})
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
-        code = (f"from shrecbench.core.executors import worker_main; "
+        code = (f"from shrecbench.core.bench.executors import worker_main; "
                 f"worker_main({to_child_r}, {from_child_w}, {os.getpid()}, {threads})")
         self.process = subprocess.Popen([sys.executable, "-c", code], pass_fds=(to_child_r, from_child_w),
                                         env=env, stdin=subprocess.DEVNULL)
@@ -343,7 +343,7 @@ def worker_main(read_fd: int, write_fd: int, parent: int, threads: int) -> None:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s: %(message)s")
     _init_worker(threads)
     inbox, outbox = Connection(read_fd, writable=False), Connection(write_fd, readable=False)
-    from . import jobs
+    from shrecbench.core.bench import jobs
 
     jobs.set_announcer(lambda unit: outbox.send(("unit", unit)))
     while True:

@@ -21,9 +21,9 @@ from importlib import resources
 
 import pandas as pd
 
-from .dataset import CLASS_TITLES, CLASSES
-from .errors import ParameterError
-from .report.tables import AVERAGE, STRENGTH_COLUMNS
+from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
+from shrecbench.core.errors import ParameterError
+from shrecbench.core.bench.report.tables import AVERAGE, STRENGTH_COLUMNS
 
 TABLES_FILE = "shrec10-tables.csv"
 WINNERS_FILE = "shrec10-winners.csv"
@@ -85,7 +85,7 @@ def select(settings: list[str] | tuple[str, ...] | None) -> list[PaperSetting]:
 
 
 def _read(file: str) -> pd.DataFrame:
-    with resources.files("shrecbench.core").joinpath("data", file).open("rb") as handle:
+    with resources.files("shrecbench.core.bench").joinpath("data", file).open("rb") as handle:
         return pd.read_csv(handle)
 
 

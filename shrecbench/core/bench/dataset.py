@@ -27,13 +27,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import DatasetError, MeshError
-from .io import atomic_write_bytes, read_mesh, write_mesh
-from .mesh import Mesh
-from .protocols import Correspondence
+from shrecbench.core.errors import DatasetError, MeshError
+from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.geometry.io import read_mesh, write_mesh
+from shrecbench.core.geometry.mesh import Mesh
+from shrecbench.core.plugin.protocols import Correspondence
 
 if TYPE_CHECKING:
-    from .protocols import TransformedShape
+    from shrecbench.core.plugin.protocols import TransformedShape
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
@@ -172,13 +173,13 @@ class Dataset:
         """
         import logging
 
-        from .context import ShapeContext
+        from shrecbench.core.geometry.context import ShapeContext
 
         log = logging.getLogger(__name__)
         path = self.shape_path(entry)
         hint = f"{path}: {problem}; run 'shrecbench dataset generate' again into {self.root} to rebuild it"
         try:
-            from .registry import default_registry
+            from shrecbench.core.plugin.registry import default_registry
 
             null = self.load_null(entry.null)
             name = entry.plugin.get("name", entry.klass) if isinstance(entry.plugin, dict) else entry.klass
@@ -193,7 +194,7 @@ class Dataset:
         atomic_write_bytes(self.root / entry.correspondence, _npz_bytes(to_null=result.correspondence.to_null,
                                                                         from_null=result.correspondence.from_null))
         log.warning("%s: %s; regenerated it (same hash as the manifest's)", path, problem)
-        from .protocols import TransformedShape
+        from shrecbench.core.plugin.protocols import TransformedShape
 
         return TransformedShape(mesh, result.correspondence, dict(result.info))
 

@@ -12,7 +12,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from .errors import ParameterError
+from shrecbench.core.errors import ParameterError
 
 _TYPE_NAMES = {int: "int", float: "float", str: "str", bool: "bool"}
 
