@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import multiprocessing
 import pickle
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
-from shrecbench.core import DiskCache, Eigenpairs, ShapeContext
+from shrecbench.core import Adjacency, ArrayKey, DiskCache, Eigenpairs, Geodesic, Laplacian, ShapeContext
+from shrecbench.core.geometry.context import freeze
 from shrecbench.testing import icosphere
 
 
@@ -95,3 +98,103 @@ def test_context_pickles_with_its_cached_arrays():
     clone = pickle.loads(pickle.dumps(ctx))
     assert clone.eigenpairs("cotangent", 5).k == 5
     assert "Eigenpairs" not in clone.computed or clone.computed["Eigenpairs"] == ctx.computed["Eigenpairs"]
+
+
+def test_nothing_handed_out_is_writable():
+    """Sparse matrices (their data, indices and indptr), tuples of them, rings and spectra: writing raises."""
+    ctx = ShapeContext(icosphere(2))
+    stiffness, mass = ctx.laplacian("cotangent")
+    handed = {
+        "stiffness": stiffness, "mass": mass, "adjacency": ctx.adjacency, "weighted": ctx.get(Adjacency(weighted=True)),
+    }
+    for name, matrix in handed.items():
+        for part in ("data", "indices", "indptr"):
+            with pytest.raises(ValueError, match="read-only"):
+                getattr(matrix, part)[0] = 0
+    before = stiffness.toarray()
+    with pytest.raises(ValueError, match="read-only"):
+        stiffness.data *= 2.0
+    np.testing.assert_array_equal(ctx.laplacian("cotangent")[0].toarray(), before)
+    rings = ctx.rings(2)
+    for part in (rings.indptr, rings.indices, rings.hops):
+        with pytest.raises(ValueError, match="read-only"):
+            part[0] = 0
+    spectrum = ctx.eigenpairs("cotangent", 6)
+    with pytest.raises(ValueError, match="read-only"):
+        spectrum.values[0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        spectrum.first(3).vectors[0, 0] = 1.0
+
+
+def test_freeze_reaches_into_containers():
+    inner = sp.random(5, 5, density=0.5, format="coo", random_state=0)
+    value = {"pair": (np.zeros(3), [sp.csr_matrix(np.eye(3))]), "coo": inner}
+    freeze(value)
+    assert not value["pair"][0].flags.writeable
+    assert not value["pair"][1][0].data.flags.writeable and not value["pair"][1][0].indptr.flags.writeable
+    assert not inner.data.flags.writeable and not inner.row.flags.writeable and not inner.col.flags.writeable
+
+
+def test_keys_are_canonical_in_memory_and_on_disk(tmp_path):
+    # the MeshLP fields are ignored by the other discretizations: one key, one disk entry
+    assert Eigenpairs("cotangent", 10, 2.0) == Eigenpairs("cotangent", 10)
+    assert hash(Eigenpairs("cotangent", 10, 2.0)) == hash(Eigenpairs("cotangent", 10))
+    assert Eigenpairs("cotangent", 10, 2.0).slug() == Eigenpairs("cotangent", 10).slug()
+    assert Laplacian("fem", 3.0, 1.0, "euclidean") == Laplacian("fem")
+    # ... but not by MeshLP
+    assert Eigenpairs("meshlp", 10, 2.0) != Eigenpairs("meshlp", 10)
+    assert Eigenpairs("meshlp", 10, 2.0).slug() != Eigenpairs("meshlp", 10).slug()
+    # numpy scalars and ints given for floats have one spelling
+    assert Eigenpairs("meshlp", np.int64(10), 2).slug() == Eigenpairs("meshlp", 10, 2.0).slug()
+    assert Geodesic([np.int64(3), 4], 5).slug() == Geodesic((3, 4), 5.0).slug()
+    mesh = icosphere(2)
+    first = ShapeContext(mesh, tmp_path)
+    first.get(Eigenpairs("cotangent", 6, 2.0))
+    first.get(Eigenpairs("cotangent", 6))
+    assert first.computed["Eigenpairs"] == 1
+    second = ShapeContext(mesh, tmp_path)
+    second.get(Eigenpairs("cotangent", 6, 7.0))
+    assert "Eigenpairs" not in second.computed
+    assert len(DiskCache(tmp_path).entries(mesh.content_hash)) == 1
+
+
+def _two_keys_named_alike():
+    @dataclass(frozen=True)
+    class Thing(ArrayKey):
+        def compute(self, ctx):
+            return np.zeros(3)
+
+    @dataclass(frozen=True)
+    class Other(ArrayKey):
+        def compute(self, ctx):
+            return np.ones(3)
+
+    Thing.__module__, Thing.__qualname__ = "plugin_a.keys", "Thing"
+    Other.__module__, Other.__qualname__, Other.__name__ = "plugin_b.keys", "Thing", "Thing"
+    return Thing, Other
+
+
+def test_disk_entries_are_named_by_module_qualified_key_names(tmp_path):
+    a, b = _two_keys_named_alike()
+    assert a().slug().startswith("plugin_a.keys.Thing-") and b().slug().startswith("plugin_b.keys.Thing-")
+    mesh = icosphere(1)
+    ShapeContext(mesh, tmp_path).get(a())
+    ShapeContext(mesh, tmp_path).get(b())
+    assert len(DiskCache(tmp_path).entries(mesh.content_hash)) == 2
+    np.testing.assert_array_equal(ShapeContext(mesh, tmp_path).get(a()), np.zeros(3))
+    np.testing.assert_array_equal(ShapeContext(mesh, tmp_path).get(b()), np.ones(3))
+
+
+@dataclass(frozen=True)
+class _Named(ArrayKey):
+    text: str
+
+    def compute(self, ctx):
+        return np.zeros(1)
+
+
+def test_a_long_key_name_stays_within_the_file_name_limit():
+    long = _Named("x" * 500)
+    assert len(long.slug()) <= 200
+    assert long.slug() != _Named("x" * 499 + "y").slug()
+    assert _Named("short").slug().endswith("text=_short_")

@@ -7,8 +7,13 @@ computes it once and memoizes it; keys marked ``persist`` also go to the optiona
 ask the context, so one shape costs one eigendecomposition per discretization however many
 methods run on it. Third-party plugins may define keys of their own (subclass :class:`Key`).
 
-Arrays handed out are read-only. A context holds no process-global state (its disk cache is
-passed in), so it can be rebuilt in another process or on a cluster worker from the mesh alone.
+Nothing handed out is writable: arrays, the arrays of scipy sparse matrices, and those inside
+tuples, lists, dicts and dataclasses (:class:`Spectrum`, :class:`~shrecbench.core.geometry.rings.KRings`)
+are made read-only (:func:`freeze`), so no plugin can change what the next one reads. Keys are
+canonical (numpy scalars, ints given for floats and parameters a computation ignores have one
+spelling) and named on disk by their module-qualified class name. A context holds no
+process-global state (its disk cache is passed in), so it can be rebuilt in another process or on
+a cluster worker from the mesh alone.
 """
 
 from __future__ import annotations
@@ -42,21 +47,65 @@ def tosca_length_unit(area: float) -> float:
     return float(np.sqrt(area)) / TOSCA_SQRT_AREA
 
 
+MAX_SLUG = 200
+"""Longest disk-cache entry name; a longer one keeps its start and ends in a hash of the whole."""
+
 LAPLACIANS = ("cotangent", "fem", "meshlp")
 """Discretizations: cotangent stiffness with lumped mass; cotangent stiffness with the consistent
 linear-FEM mass; MeshLP (Belkin, Sun & Wang 2008) with lumped mass."""
 
 
-def _freeze(value: Any) -> Any:
+_SPARSE_ARRAYS = ("data", "indices", "indptr", "row", "col", "offsets")
+
+
+def freeze(value: Any) -> Any:
+    """Make ``value`` read-only in place and return it: arrays, the arrays of scipy sparse matrices,
+    and recursively the items of tuples, lists, dicts and the fields of dataclasses."""
     if isinstance(value, np.ndarray):
         value.setflags(write=False)
-    elif isinstance(value, tuple):
+    elif sp.issparse(value):
+        for name in _SPARSE_ARRAYS:
+            array = getattr(value, name, None)
+            if isinstance(array, np.ndarray):
+                array.setflags(write=False)
+    elif isinstance(value, (tuple, list)):
         for item in value:
-            _freeze(item)
-    elif hasattr(value, "__dataclass_fields__"):
+            freeze(item)
+    elif isinstance(value, dict):
+        for item in value.values():
+            freeze(item)
+    elif hasattr(value, "__dataclass_fields__") and not isinstance(value, type):
         for f in fields(value):
-            _freeze(getattr(value, f.name))
+            freeze(getattr(value, f.name))
     return value
+
+
+_FLOAT_TYPES = {float, "float", "float | None", "None | float", "Optional[float]"}
+_INT_TYPES = {int, "int", "int | None", "None | int", "Optional[int]"}
+
+
+def _canonical(value: Any, declared: Any) -> Any:
+    """One spelling of a key field's value: Python scalars for numpy ones, floats for ints given to a
+    float field (``2`` and ``2.0`` are one key on disk too), tuples for lists."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, (list, tuple)):
+        return tuple(_canonical(item, None) for item in value)
+    if isinstance(value, bool):
+        return value
+    if declared in _FLOAT_TYPES and isinstance(value, int):
+        return float(value)
+    if declared in _INT_TYPES and isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+def _canonicalize(key: Any) -> None:
+    for f in fields(key):
+        value = getattr(key, f.name)
+        canonical = _canonical(value, f.type)
+        if canonical is not value:
+            object.__setattr__(key, f.name, canonical)
 
 
 @dataclass(frozen=True)
@@ -65,17 +114,40 @@ class Key:
 
     Set ``persist = True`` and implement :meth:`pack`/:meth:`unpack` to keep the value in the
     disk cache; bump ``version`` when the computation changes, so older disk entries are not used.
+    Field values are canonical: numpy scalars become Python ones, an int given to a ``float`` field
+    a float, a list a tuple; so ``K(2)`` and ``K(2.0)`` are one key in memory and on disk.
     """
 
     persist: ClassVar[bool] = False
     version: ClassVar[int] = 1
 
+    def __post_init__(self) -> None:
+        _canonicalize(self)
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        # A subclass's own __post_init__ runs after the canonical spelling of the fields, so that
+        # Key(2) and Key(2.0) are one key whether or not the subclass validates its fields.
+        super().__init_subclass__(**kwargs)
+        own = cls.__dict__.get("__post_init__")
+        if own is not None and not getattr(own, "_canonical_first", False):
+            def __post_init__(self: Any, *args: Any, _own: Any = own) -> None:
+                _canonicalize(self)
+                _own(self, *args)
+
+            __post_init__._canonical_first = True  # type: ignore[attr-defined]
+            cls.__post_init__ = __post_init__  # type: ignore[method-assign]
+
     def compute(self, ctx: "ShapeContext") -> Any:
         raise NotImplementedError
 
+    @classmethod
+    def qualified_name(cls) -> str:
+        """``module.QualName`` of the key class: two plugins' keys named alike stay apart on disk."""
+        return f"{cls.__module__}.{cls.__qualname__}"
+
     def slug(self) -> str:
-        """A file-name-safe, unique text for this key (class name and field values)."""
-        parts = [type(self).__name__, f"v{self.version}"]
+        """A file-name-safe, unique text for this key (qualified class name, version, field values)."""
+        parts = [self.qualified_name(), f"v{self.version}"]
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, tuple) and len(value) > 8:
@@ -85,7 +157,12 @@ class Key:
             else:
                 text = repr(value)
             parts.append(f"{f.name}={text}")
-        return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "-".join(parts))
+        slug = re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "-".join(parts))
+        if len(slug) > MAX_SLUG:  # keep file names within the file system's limit, still unique
+            import hashlib
+
+            slug = f"{slug[: MAX_SLUG - 18]}-h{hashlib.sha1(slug.encode()).hexdigest()[:16]}"
+        return slug
 
     def pack(self, value: Any) -> dict[str, np.ndarray]:
         raise NotImplementedError
@@ -160,6 +237,24 @@ class Rings(Key):
         return rings.k_rings(ctx.adjacency, self.k)
 
 
+_MESHLP_FIELDS = ("meshlp_time_factor", "meshlp_cutoff", "meshlp_distance")
+
+
+def _check_discretization(key: Any) -> None:
+    """Validate ``key.kind`` and the MeshLP fields, and reset those to their defaults for the other
+    discretizations (which ignore them), so that equal quantities are one key."""
+    if key.kind not in LAPLACIANS:
+        raise ValueError(f"unknown Laplacian {key.kind!r}; known: {', '.join(LAPLACIANS)}")
+    if key.meshlp_distance not in laplacian.MESHLP_DISTANCES:
+        raise ValueError(
+            f"unknown MeshLP distance {key.meshlp_distance!r}; known: {', '.join(laplacian.MESHLP_DISTANCES)}"
+        )
+    if key.kind != "meshlp":
+        defaults = {f.name: f.default for f in fields(key)}
+        for name in _MESHLP_FIELDS:
+            object.__setattr__(key, name, defaults[name])
+
+
 @dataclass(frozen=True)
 class Laplacian(Key):
     """``(stiffness, mass)`` of a discretization in :data:`LAPLACIANS`.
@@ -178,12 +273,7 @@ class Laplacian(Key):
     version: ClassVar[int] = 2
 
     def __post_init__(self) -> None:
-        if self.kind not in LAPLACIANS:
-            raise ValueError(f"unknown Laplacian {self.kind!r}; known: {', '.join(LAPLACIANS)}")
-        if self.meshlp_distance not in laplacian.MESHLP_DISTANCES:
-            raise ValueError(
-                f"unknown MeshLP distance {self.meshlp_distance!r}; known: {', '.join(laplacian.MESHLP_DISTANCES)}"
-            )
+        _check_discretization(self)
 
     def compute(self, ctx: "ShapeContext") -> tuple[sp.csr_matrix, sp.csr_matrix]:
         v, f = ctx.mesh.vertices, ctx.mesh.faces
@@ -229,6 +319,9 @@ class Eigenpairs(Key):
     meshlp_distance: str = "geodesic"
     persist: ClassVar[bool] = True
     version: ClassVar[int] = 2
+
+    def __post_init__(self) -> None:
+        _check_discretization(self)
 
     def compute(self, ctx: "ShapeContext") -> Spectrum:
         stiffness, mass = ctx.laplacian(self.kind, self.meshlp_time_factor, self.meshlp_cutoff, self.meshlp_distance)
@@ -334,7 +427,7 @@ class ShapeContext:
                 self.computed[name] = self.computed.get(name, 0) + 1
                 if key.persist and self.cache is not None:
                     self.cache.store(self.mesh.content_hash, key.slug(), key.pack(value))
-            self._memo[key] = _freeze(value)
+            self._memo[key] = freeze(value)
             return value
 
     # -- conveniences over the keys -------------------------------------------------------------
@@ -428,7 +521,7 @@ class ShapeContext:
         """Spectra in the disk cache that differ from ``like`` only in their size."""
         found = []
         for slug in self.cache.entries(self.mesh.content_hash) if self.cache is not None else []:
-            size = re.search(r"-k=(\d+)-", slug) if slug.startswith("Eigenpairs") else None
+            size = re.search(r"-k=(\d+)-", slug) if slug.startswith(Eigenpairs.qualified_name() + "-") else None
             if size and slug == replace(like, k=int(size.group(1))).slug():
                 found.append(replace(like, k=int(size.group(1))))
         return found
