@@ -45,6 +45,12 @@ class RandomDetector:
     millimetres gets the same points.
     """
 
+    non_invariance = {
+        "rigid-motion": "the draw is seeded by the vertex coordinates (shape_seed), so a moved copy draws other points",
+        "permutation": "vertices are drawn by index, so a renumbered copy draws other vertices",
+    }
+    """Declared to the conformance kit (shrecbench.testing): by design, see above."""
+
     def __init__(self, count: int, seed: int, weighting: str):
         self.count, self.seed, self.weighting = count, seed, weighting
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from shrecbench.core import Registry, ShapeContext
-from shrecbench.testing import check_plugin, icosphere
+from shrecbench.testing import icosphere, parametrize_plugin_checks
 
 
 def test_discovered_through_the_entry_point():
@@ -11,8 +11,10 @@ def test_discovered_through_the_entry_point():
     assert info.distribution == "shrecbench-example"
 
 
-def test_conforms():
-    check_plugin("detector", "curvature-extrema")
+@parametrize_plugin_checks(distribution="shrecbench-example")
+def test_conformance(check):
+    """Every check of the conformance kit on every name this distribution registers."""
+    check()
 
 
 def test_finds_the_tip_of_a_bump():

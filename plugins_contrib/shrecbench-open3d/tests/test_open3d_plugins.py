@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from shrecbench.core import Registry, ShapeContext
-from shrecbench.testing import check_plugin, grid_plane, icosphere, tosca_dir
+from shrecbench.testing import grid_plane, icosphere, parametrize_plugin_checks, tosca_dir
 
 pytest.importorskip("open3d")
 
@@ -110,11 +110,9 @@ def test_tosca_iss_is_scale_free():
     np.testing.assert_array_equal(points, detector.detect(small, ShapeContext(small, length_unit=ctx.length_unit * 0.01)))
 
 
-@pytest.mark.parametrize(("kind", "name"), [("detector", "ISS"), ("descriptor", "FPFH"), ("descriptor", "SFPFH")])
-def test_conforms(kind, name):
-    registry, _ = _registry()
-    mesh = _bumpy_ellipsoid()
-    check_plugin(kind, name, mesh, registry=registry)
+@parametrize_plugin_checks(registry=_registry()[0], names=["ISS", "FPFH", "SFPFH"])
+def test_conformance(check):
+    check()
 
 
 def test_sparse_setting_describes_iss_points():

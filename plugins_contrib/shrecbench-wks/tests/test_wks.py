@@ -5,7 +5,7 @@ import pytest
 from scipy.special import sph_harm_y
 
 from shrecbench.core import Registry, ShapeContext
-from shrecbench.testing import check_plugin, icosphere
+from shrecbench.testing import icosphere, parametrize_plugin_checks
 from shrecbench_wks import kernels
 
 
@@ -93,10 +93,9 @@ def test_scale_of_the_mesh_only_rescales_the_density():
     np.testing.assert_allclose(tiny * 1e-4, big, rtol=1e-6)
 
 
-@pytest.mark.parametrize("name", ["WKS", "SWKS"])
-def test_conforms(name):
-    registry, _ = _registry()
-    check_plugin("descriptor", name, registry=registry)
+@parametrize_plugin_checks(registry=_registry()[0], names=["WKS", "SWKS"])
+def test_conformance(check):
+    check()
 
 
 def test_sparse_setting_describes_hk1_points():

@@ -408,6 +408,11 @@ class ShapeContext:
     def has(self, key: Key) -> bool:
         return key in self._memo
 
+    def keys(self) -> list[Key]:
+        """The keys held here, in the order their values arrived (computed or read from disk)."""
+        with self._lock:
+            return list(self._memo)
+
     def get(self, key: Key) -> Any:
         """The value of ``key``: from memory, else the disk cache, else computed (and stored)."""
         with self._lock:

@@ -67,6 +67,14 @@ class HarrisResponse(Key):
 class Harris3D:
     """Harris 3D detector: response per vertex, local maxima, then fraction or clustering selection."""
 
+    @property
+    def non_invariance(self) -> dict[str, str]:
+        """Declared to the conformance kit (shrecbench.testing): lengths relative to the bounding box."""
+        if self.neighbourhood != "adaptive" and self.selection != "clustering":
+            return {}
+        return {"rigid-motion": "delta (adaptive rings) and the clustering radius are fractions of the axis-aligned "
+                                "bounding-box diagonal, which a rotation changes"}
+
     def __init__(
         self,
         neighbourhood: str,

@@ -52,6 +52,12 @@ PRESETS = {
 class SalientPointDetector:
     """Local maxima of the multi-scale DoG saliency map above a fraction of its maximum."""
 
+    non_invariance = {
+        "rigid-motion": "its scales are fractions of the axis-aligned bounding-box diagonal (Castellani et al. 2008), "
+                        "which a rotation changes",
+    }
+    """Declared to the conformance kit (shrecbench.testing)."""
+
     def __init__(
         self,
         epsilon: float,

@@ -98,7 +98,7 @@ class SpinImageDescriptor:
             None if self.support_angle >= 180 else self.support_angle,
             tree=ctx.get(VertexTree()),
             weights=None if self.weighting == "count" else ctx.vertex_areas / self.mesh_resolution(ctx) ** 2,
-        ).reshape(centres.size, -1)
+        ).reshape(centres.size, self.image_width**2)
         if self.normalize != "none":
             norms = images.sum(axis=1) if self.normalize == "sum" else np.linalg.norm(images, axis=1)
             images = np.divide(images, norms[:, None], out=np.zeros_like(images), where=norms[:, None] > 0)

@@ -161,6 +161,11 @@ class Isometry:
     length, over all edges and over the edges of the bending zones (where the shape actually deforms).
     """
 
+    non_invariance = {
+        "rigid-motion": "the bending axes are drawn in world coordinates, so a moved null shape is bent about other axes",
+    }
+    """Declared to the conformance kit (shrecbench.testing)."""
+
     def __init__(self, use_poses: bool, bends: int, min_angle: float, max_angle: float, band: float, iterations: int):
         if min_angle > max_angle:
             raise ValueError(f"min_angle ({min_angle}) must not exceed max_angle ({max_angle})")

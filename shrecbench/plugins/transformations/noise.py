@@ -39,6 +39,14 @@ class Noise:
     def __init__(self, sigma: float, direction: str):
         self.sigma, self.direction = sigma, direction
 
+    @property
+    def non_invariance(self) -> dict[str, str]:
+        """Declared to the conformance kit (shrecbench.testing): isotropic noise is drawn per world axis."""
+        if self.direction != "isotropic":
+            return {}
+        return {"rigid-motion": "isotropic noise is drawn along the world axes: a rotated shape gets noise of the "
+                                "same distribution but another sample"}
+
     def apply(
         self, null: Mesh, strength: int, rng: np.random.Generator, ctx: ShapeContext, poses: Sequence[Mesh] = ()
     ) -> TransformedShape:

@@ -214,6 +214,12 @@ class Topology:
     the bent shape, at the contact and wherever else they fit.
     """
 
+    non_invariance = {
+        "rigid-motion": "the bend into contact is seeded by the mesh's content hash and its axes start from a world "
+                        "axis, so a moved shape is bent, and welded, elsewhere",
+    }
+    """Declared to the conformance kit (shrecbench.testing)."""
+
     def __init__(self, welds: int, gap: float, bend_to_contact: bool, min_distance: float, min_ratio: float):
         self.welds, self.gap, self.bend_to_contact = welds, gap, bend_to_contact
         self.min_distance, self.min_ratio = min_distance, min_ratio
