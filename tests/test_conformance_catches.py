@@ -11,7 +11,14 @@ from pathlib import Path
 import pytest
 
 from shrecbench.core import Registry
-from shrecbench.testing import CHECKS, ConformanceError, NotApplicable, check_plugin, parametrize_plugin_checks, plugin_checks
+from shrecbench.testing import (
+    CHECKS,
+    ConformanceError,
+    NotApplicable,
+    check_plugin,
+    parametrize_plugin_checks,
+    plugin_checks,
+)
 from shrecbench.testing.checks import declared_non_invariance
 
 

@@ -10,7 +10,15 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from shrecbench.core import Adjacency, ArrayKey, DiskCache, Eigenpairs, Geodesic, Laplacian, ShapeContext
+from shrecbench.core import (
+    Adjacency,
+    ArrayKey,
+    DiskCache,
+    Eigenpairs,
+    Geodesic,
+    Laplacian,
+    ShapeContext,
+)
 from shrecbench.core.geometry.context import freeze
 from shrecbench.testing import icosphere
 
@@ -107,7 +115,7 @@ def test_nothing_handed_out_is_writable():
     handed = {
         "stiffness": stiffness, "mass": mass, "adjacency": ctx.adjacency, "weighted": ctx.get(Adjacency(weighted=True)),
     }
-    for name, matrix in handed.items():
+    for matrix in handed.values():
         for part in ("data", "indices", "indptr"):
             with pytest.raises(ValueError, match="read-only"):
                 getattr(matrix, part)[0] = 0

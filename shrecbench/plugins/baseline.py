@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -45,7 +46,7 @@ class RandomDetector:
     millimetres gets the same points.
     """
 
-    non_invariance = {
+    non_invariance: ClassVar[dict[str, str]] = {
         "rigid-motion": "the draw is seeded by the vertex coordinates (shape_seed), so a moved copy draws other points",
         "permutation": "vertices are drawn by index, so a renumbered copy draws other vertices",
     }

@@ -12,7 +12,14 @@ or one plugin at a time with :func:`check_plugin`. The checks are listed in :dat
 described in ``docs/writing-plugins.md`` ("Checking your plugin").
 """
 
-from shrecbench.testing.checks import CHECKS, Check, ConformanceError, NotApplicable, check_plugin, plugin_checks
+from shrecbench.testing.checks import (
+    CHECKS,
+    Check,
+    ConformanceError,
+    NotApplicable,
+    check_plugin,
+    plugin_checks,
+)
 from shrecbench.testing.parametrize import parametrize_plugin_checks
 from shrecbench.testing.shapes import (
     RigidMotion,

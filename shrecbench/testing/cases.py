@@ -16,11 +16,17 @@ from typing import Any
 
 import numpy as np
 
+from shrecbench.core.errors import MeshError
 from shrecbench.core.geometry.context import ShapeContext
 from shrecbench.core.geometry.diskcache import DiskCache
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.geometry.validate import check_arrays
-from shrecbench.core.plugin.protocols import Correspondence, MethodOutput, ShapePair, TransformedShape
+from shrecbench.core.plugin.protocols import (
+    Correspondence,
+    MethodOutput,
+    ShapePair,
+    TransformedShape,
+)
 from shrecbench.core.plugin.validate import OutputError, check_descriptors, check_points
 from shrecbench.testing.compare import close, difference
 from shrecbench.testing.shapes import RigidMotion, permute_vertices
@@ -97,10 +103,10 @@ class DetectorCase:
         except OutputError as exc:
             raise ConformanceError(str(exc)) from None
 
-    def moved(self, motion: RigidMotion) -> "DetectorCase":
+    def moved(self, motion: RigidMotion) -> DetectorCase:
         return replace(self, mesh=motion.mesh(self.mesh))
 
-    def renumbered(self, seed: int) -> tuple["DetectorCase", Any]:
+    def renumbered(self, seed: int) -> tuple[DetectorCase, Any]:
         mesh, order = permute_vertices(self.mesh, seed)
 
         def back(points: Any) -> np.ndarray:  # indices out of range stay as they are (the contract reports them)
@@ -136,7 +142,7 @@ class DescriptorCase:
     kind: str = "descriptor"
 
     @classmethod
-    def on(cls, label: str, mesh: Mesh, dense: bool, count: int = 40, seed: int = 0) -> "DescriptorCase":
+    def on(cls, label: str, mesh: Mesh, dense: bool, count: int = 40, seed: int = 0) -> DescriptorCase:
         vertices = None if dense else np.random.default_rng(seed).choice(mesh.n_vertices, min(count, mesh.n_vertices),
                                                                           replace=False)
         return cls(label, mesh, vertices)
@@ -158,13 +164,13 @@ class DescriptorCase:
         except OutputError as exc:
             raise ConformanceError(str(exc)) from None
 
-    def without_vertices(self) -> "DescriptorCase":
+    def without_vertices(self) -> DescriptorCase:
         return replace(self, vertices=np.zeros(0, dtype=np.int64))
 
-    def moved(self, motion: RigidMotion) -> "DescriptorCase":
+    def moved(self, motion: RigidMotion) -> DescriptorCase:
         return replace(self, mesh=motion.mesh(self.mesh))
 
-    def renumbered(self, seed: int) -> tuple["DescriptorCase", Any]:
+    def renumbered(self, seed: int) -> tuple[DescriptorCase, Any]:
         mesh, order = permute_vertices(self.mesh, seed)
         new_index = np.argsort(order)
         if self.vertices is None:
@@ -203,7 +209,7 @@ class TransformationCase:
             self._validate(result)
         return Run(result, contexts)
 
-    def at(self, strength: int) -> "TransformationCase":
+    def at(self, strength: int) -> TransformationCase:
         return replace(self, strength=strength)
 
     def _validate(self, result: Any) -> None:
@@ -214,7 +220,7 @@ class TransformationCase:
             raise _fail(where, f"the transformed mesh is a {type(result.mesh).__name__}, not a Mesh")
         try:
             check_arrays(result.mesh.vertices, result.mesh.faces, where)
-        except Exception as exc:
+        except MeshError as exc:
             raise _fail(where, f"the transformed mesh is not valid: {exc}") from None
         if not isinstance(result.correspondence, Correspondence):
             raise _fail(where, f"the correspondence is a {type(result.correspondence).__name__}, not a Correspondence")
@@ -229,10 +235,10 @@ class TransformationCase:
         except (TypeError, ValueError) as exc:
             raise _fail(where, f"info is not JSON-able (numbers, strings, lists, dicts, numpy arrays): {exc}") from None
 
-    def moved(self, motion: RigidMotion) -> "TransformationCase":
+    def moved(self, motion: RigidMotion) -> TransformationCase:
         return replace(self, mesh=motion.mesh(self.mesh))
 
-    def renumbered(self, seed: int) -> tuple["TransformationCase", Any]:
+    def renumbered(self, seed: int) -> tuple[TransformationCase, Any]:
         raise NotApplicable("transformations are not required to be invariant to a renumbering of the vertices")
 
     def compare_moved(self, plain: TransformedShape, other: TransformedShape, motion: RigidMotion) -> str | None:
@@ -285,7 +291,7 @@ class MetricCase:
     kind: str = "metric"
 
     @classmethod
-    def on(cls, label: str, name: str, mesh: Mesh, applies_to: str, seed: int = 0) -> "MetricCase":
+    def on(cls, label: str, name: str, mesh: Mesh, applies_to: str, seed: int = 0) -> MetricCase:
         shape, order = permute_vertices(mesh, seed + 1)
         new_index = np.argsort(order)
         corr = Correspondence(to_null=order, from_null=new_index)
@@ -344,10 +350,10 @@ class MetricCase:
             raise _fail(where, f"the main value {self.name!r} is {checked[self.name]} on a pair with matching features")
         return checked
 
-    def moved(self, motion: RigidMotion) -> "MetricCase":
+    def moved(self, motion: RigidMotion) -> MetricCase:
         return replace(self, null=motion.mesh(self.null), shape=motion.mesh(self.shape))
 
-    def renumbered(self, seed: int) -> tuple["MetricCase", Any]:
+    def renumbered(self, seed: int) -> tuple[MetricCase, Any]:
         raise NotApplicable("metrics score a pair through its ground truth; the kit's pair is already renumbered")
 
     def invariant(self, plain: Any, other: Any) -> str | None:

@@ -18,7 +18,7 @@ import pickle
 import tempfile
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, fields, is_dataclass
-from functools import lru_cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,7 @@ DECLARABLE = ("rigid-motion", "permutation")
 """The checks a method may declare it fails by design (``non_invariance`` on its class)."""
 
 
-@lru_cache(maxsize=None)
+@cache
 def _lumpy(subdivisions: int) -> Mesh:
     return lumpy_sphere(subdivisions)
 
@@ -201,7 +201,7 @@ def _passed_untouched(subject: Subject, run: Run) -> None:
 def _context_fingerprints(contexts: Iterable[ShapeContext]) -> dict[tuple[int, str], Any]:
     found = {}
     for i, ctx in enumerate(contexts):
-        for key in ctx.keys():
+        for key in ctx.held():
             found[(i, repr(key))] = fingerprint(ctx.get(key))
     return found
 
@@ -254,7 +254,7 @@ def _expect_parameter_error(subject: Subject, values: dict[str, Any], name: str,
         if repr(name) not in str(exc) and name not in str(exc):
             raise ConformanceError(f"{subject.label}: the error for {what} of {name!r} does not name it: {exc}") from None
         return
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 - any other error is the finding
         raise ConformanceError(f"{subject.label}: {what} for {name!r} raised {type(exc).__name__} ({exc}) instead "
                                "of a ParameterError naming the parameter") from None
     raise ConformanceError(f"{subject.label}: accepted {what} for {name!r} silently")
@@ -291,7 +291,7 @@ def check_cache_keys(subject: Subject) -> None:
         case = subject.case(obj)
         contexts = case.contexts(cache)
         case.call(obj, contexts)
-        held = [(ctx, key) for ctx in _with_nested(contexts) for key in ctx.keys()]
+        held = [(ctx, key) for ctx in _with_nested(contexts) for key in ctx.held()]
         if not held:
             raise NotApplicable("it put no key in the shape context")
         for ctx, key in held:
@@ -332,7 +332,7 @@ def _with_nested(contexts: Iterable[ShapeContext]) -> list[ShapeContext]:
         if isinstance(value, ShapeContext):
             if all(value is not c for c in found):
                 found.append(value)
-                for key in value.keys():
+                for key in value.held():
                     visit(value.get(key), depth + 1)
         elif depth < 4 and isinstance(value, (tuple, list)):
             for item in value:
@@ -366,7 +366,7 @@ def declared_non_invariance(info: PluginInfo) -> dict[str, str]:
     """``{check: reason}`` a method declares on its class (``non_invariance``); only invariances can be declared."""
     try:  # from the object, so that a declaration can depend on the parameters
         declared = getattr(info.create(), "non_invariance", None)
-    except Exception:  # the checks will report that it does not build
+    except Exception:  # noqa: BLE001 - the checks will report that it does not build
         declared = None
     declared = dict(declared or {})
     wrong = sorted(set(declared) - set(DECLARABLE))

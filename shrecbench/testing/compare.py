@@ -65,7 +65,7 @@ def difference(a: Any, b: Any, where: str = "value") -> str | None:
         return None
     try:
         return None if bool(a == b) else f"{where}: {a!r} and {b!r}"
-    except Exception:  # objects without a meaningful equality
+    except Exception:  # noqa: BLE001 - objects without a meaningful equality
         return None if a is b else f"{where}: two {type(a).__name__} objects that do not compare"
 
 

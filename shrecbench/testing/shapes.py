@@ -126,7 +126,7 @@ class RigidMotion:
     translation: np.ndarray
 
     @classmethod
-    def random(cls, seed: int = 0, distance: float = 1.0) -> "RigidMotion":
+    def random(cls, seed: int = 0, distance: float = 1.0) -> RigidMotion:
         """A seeded rotation (from the QR decomposition of a Gaussian matrix) and a shift of ``distance``."""
         rng = np.random.default_rng(seed)
         q, r = np.linalg.qr(rng.normal(size=(3, 3)))

@@ -7,11 +7,21 @@ Imported by name (``sbkit_plugins``), so its classes pickle by reference like an
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-from shrecbench.core import ArrayKey, Correspondence, Key, Mesh, Param, ParamSpec, ShapeContext, TransformedShape, hookimpl
+from shrecbench.core import (
+    ArrayKey,
+    Correspondence,
+    Key,
+    Mesh,
+    Param,
+    ParamSpec,
+    ShapeContext,
+    TransformedShape,
+    hookimpl,
+)
 
 COUNT = Param("count", int, 12, "points to return", low=1)
 
@@ -117,7 +127,7 @@ class FirstVertices(Farthest):
 class FirstVerticesDeclared(FirstVertices):
     """FirstVertices with its non-invariance declared, as a method whose design needs it would."""
 
-    non_invariance = {"permutation": "it returns the first vertices by index, on purpose"}
+    non_invariance: ClassVar[dict[str, str]] = {"permutation": "it returns the first vertices by index, on purpose"}
 
 
 @dataclass(frozen=True)

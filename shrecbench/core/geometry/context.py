@@ -408,7 +408,7 @@ class ShapeContext:
     def has(self, key: Key) -> bool:
         return key in self._memo
 
-    def keys(self) -> list[Key]:
+    def held(self) -> list[Key]:
         """The keys held here, in the order their values arrived (computed or read from disk)."""
         with self._lock:
             return list(self._memo)

@@ -9,6 +9,8 @@ shape filter it once. See ``docs/methods/salient.md``.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -52,7 +54,7 @@ PRESETS = {
 class SalientPointDetector:
     """Local maxima of the multi-scale DoG saliency map above a fraction of its maximum."""
 
-    non_invariance = {
+    non_invariance: ClassVar[dict[str, str]] = {
         "rigid-motion": "its scales are fractions of the axis-aligned bounding-box diagonal (Castellani et al. 2008), "
                         "which a rotation changes",
     }

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import scipy.sparse as sp
@@ -161,7 +162,7 @@ class Isometry:
     length, over all edges and over the edges of the bending zones (where the shape actually deforms).
     """
 
-    non_invariance = {
+    non_invariance: ClassVar[dict[str, str]] = {
         "rigid-motion": "the bending axes are drawn in world coordinates, so a moved null shape is bent about other axes",
     }
     """Declared to the conformance kit (shrecbench.testing)."""

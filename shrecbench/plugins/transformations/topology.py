@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -214,7 +215,7 @@ class Topology:
     the bent shape, at the contact and wherever else they fit.
     """
 
-    non_invariance = {
+    non_invariance: ClassVar[dict[str, str]] = {
         "rigid-motion": "the bend into contact is seeded by the mesh's content hash and its axes start from a world "
                         "axis, so a moved shape is bent, and welded, elsewhere",
     }
