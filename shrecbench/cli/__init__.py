@@ -47,9 +47,9 @@ def main(ctx: click.Context, debug: bool, verbose: int) -> None:
 
 
 def _add_subcommands() -> None:
-    from . import dataset, evaluate, meshes, plugins, reproduce
+    from . import compare, dataset, evaluate, meshes, plugins, reproduce
 
-    for module in (plugins, meshes, dataset, evaluate, reproduce):
+    for module in (plugins, meshes, dataset, evaluate, compare, reproduce):
         for command in module.COMMANDS:
             main.add_command(command)
 

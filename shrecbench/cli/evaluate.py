@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
+from shrecbench.core.bench.report.intervals import N_BOOT, SEED
 
 
 @click.command("evaluate")
@@ -106,11 +107,16 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
 @click.option("--render-strength", type=click.IntRange(1, 5), default=5, show_default=True,
               help="Strength of the transformed shapes rendered beside the null shape.")
 @click.option("--title", default="shrecbench report", show_default=True)
-def report_command(results, out, no_renderings, render_strength, title) -> None:  # type: ignore[no-untyped-def]
+@click.option("--intervals", is_flag=True, help="Also show the 95% intervals in the Markdown tables (the HTML always does).")
+@click.option("--n-boot", type=click.IntRange(1), default=N_BOOT, show_default=True,
+              help="Bootstrap resamples per interval (docs/statistics.md).")
+@click.option("--seed", type=int, default=SEED, show_default=True, help="Seed of the bootstrap.")
+def report_command(results, out, no_renderings, render_strength, title, intervals, n_boot, seed) -> None:  # type: ignore[no-untyped-def]
     """Write the report of a results directory (or results table): the paper's tables, plots, renderings."""
     from shrecbench.core.bench.report.html import build_report
 
-    paths = build_report(results, out, renderings=not no_renderings, render_strength=render_strength, title=title)
+    paths = build_report(results, out, renderings=not no_renderings, render_strength=render_strength, title=title,
+                         n_boot=n_boot, seed=seed, markdown_intervals=intervals)
     for kind, path in paths.items():
         click.echo(f"{kind}: {path}")
 

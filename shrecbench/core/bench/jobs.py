@@ -212,8 +212,14 @@ def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
 
     from shrecbench.core.errors import PluginError
 
+    from shrecbench.core.bench import inprocess
+
     registry = Registry.discover()
     for name in plugins:
+        local = inprocess.get(name)
+        if local is not None:  # registered in this process (shrecbench.register_plugin), not importable
+            registry.add_plugin(local, name)
+            continue
         try:
             module = importlib.import_module(name)
         except ImportError as exc:

@@ -14,7 +14,8 @@ import pandas as pd
 from shrecbench.core.bench.dataset import Dataset
 from shrecbench.core.errors import DatasetError, ShrecbenchError
 from shrecbench.core.bench.store import ResultsStore, read_table, slug
-from shrecbench.core.bench.report import plots, tables
+from shrecbench.core.bench.report import confidence, plots, tables
+from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
 
 log = logging.getLogger(__name__)
 
@@ -27,6 +28,9 @@ class Table:
     decimals: int = 2
     setting: str = ""
     kind: str = ""
+    low: pd.DataFrame | None = None
+    high: pd.DataFrame | None = None
+    """The cells' interval bounds (as ``frame``), from :mod:`~shrecbench.core.bench.report.confidence`."""
 
 
 @dataclass
@@ -112,8 +116,16 @@ def build(
     renderings: bool = True,
     render_strength: int = 5,
     title: str = "shrecbench report",
+    n_boot: int = N_BOOT,
+    seed: int = SEED,
 ) -> Report:
-    """Tables, plots and renderings of a results table; figures are written into ``figures``."""
+    """Tables, plots and renderings of a results table; figures are written into ``figures``.
+
+    Every cell carries its 95% two-level bootstrap interval (``n_boot`` resamples, ``seed``);
+    a winners cell names a tie where the best's paired difference with the runner-up is not
+    significant (docs/statistics.md).
+    """
+    confidence.check_bootstrap(n_boot, LEVEL)
     run = run or {}
     if frame.empty:
         raise ShrecbenchError("the results table is empty: nothing to report")
@@ -137,17 +149,22 @@ def build(
         section = Section(heading, kind)
         for setting in settings:
             number += 1
-            section.tables.append(Table(number, tables.caption(frame, setting, number),
-                                        tables.paper_table(frame, setting, metric), setting=setting, kind=kind))
+            table = tables.paper_table(frame, setting, metric)
+            bounds = confidence.interval_table(frame, setting, metric, n_boot, seed)
+            section.tables.append(Table(number, tables.caption(frame, setting, number), table, setting=setting, kind=kind,
+                                        low=bounds.low.reindex_like(table), high=bounds.high.reindex_like(table)))
         if len(settings) > 1:
             number += 1
             what = "feature detection" if kind == "detector" else "feature description"
             section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
-                                            f"and strengths. {tables.winners_note(frame, settings)}",
-                                    tables.winners_table(frame, settings, metric))
+                                            f"and strengths. {tables.winners_note(frame, settings)} "
+                                            f"{confidence.tie_note(LEVEL, n_boot)}",
+                                    confidence.winners_table(frame, settings, metric, n_boot, seed))
         plot_path = figures / f"{kind}s-by-strength.png"
+        bands = {s: confidence.interval_table(frame, s, metric, n_boot, seed, layout=confidence.PER_STRENGTH) for s in settings}
         plots.strength_plot(frame, settings, metric, plot_path,
-                            title=("Repeatability" if kind == "detector" else "Descriptor distance") + " against strength (mean per strength)")
+                            title=("Repeatability" if kind == "detector" else "Descriptor distance") + " against strength (mean per strength)",
+                            bands={s: (b.low, b.high) for s, b in bands.items()})
         section.plot = f"{figures.name}/{plot_path.name}"
         if dataset is not None and store is not None:
             rendered = set(frame.loc[frame["kind"] == "detector", "setting"])
@@ -174,6 +191,8 @@ def build(
         ("Metrics", "; ".join(f"{m['name']} {json.dumps(m.get('params', {}), sort_keys=True)}" for m in run.get("metrics", []))
          or ", ".join(sorted(set(frame["metric"])))),
         ("Failed units", str(len(tables.failures(frame)))),
+        ("Intervals", f"{LEVEL:.0%} two-level bootstrap over null and transformed shapes, {n_boot} resamples, seed {seed} "
+                      "(docs/statistics.md)"),
     ]
     radius = radius_fact(frame)
     if radius:

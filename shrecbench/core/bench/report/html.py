@@ -13,6 +13,7 @@ from shrecbench.core.geometry.files import atomic_write_bytes
 from shrecbench.core.bench.report import content
 from shrecbench.core.bench.report.content import Report, Table
 from shrecbench.core.bench.report.markdown import render_markdown
+from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
 from shrecbench.core.bench.report.tables import AVERAGE, formatted, style_of
 
 CSS = """
@@ -33,6 +34,7 @@ tr.average th, tr.average td { font-weight: 700; border-top: 2px solid #8c959f; 
 figcaption { font-size: .8rem; color: #57606a; max-width: 32rem; margin-top: .35rem; }
 img { max-width: 100%; border: 1px solid #e6e8eb; }
 td.name { text-align: center; font-size: .8rem; max-width: 9rem; overflow-wrap: anywhere; }
+td .ci { display: block; font-size: .68rem; color: #6e7781; font-weight: 400; white-space: nowrap; }
 """
 
 
@@ -52,6 +54,8 @@ def _table_html(table: Table, metric_style: bool = True) -> str:
     numeric = metric_style and frame.map(lambda v: isinstance(v, (int, float, np.floating))).all().all()
     style = style_of("repeatability" if table.kind == "detector" else "descriptor-distance")
     values = frame.to_numpy(dtype=float) if numeric else None
+    bounds = [b.reindex_like(frame).to_numpy(dtype=float) for b in (table.low, table.high)] \
+        if numeric and table.low is not None and table.high is not None else None
     low, high = (np.nanmin(values), np.nanmax(values)) if numeric and np.isfinite(values).any() else (0.0, 0.0)
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in text.columns)
     rows = []
@@ -61,7 +65,11 @@ def _table_html(table: Table, metric_style: bool = True) -> str:
             shade = _colour(values[i, j], low, high, style.higher_is_better) if numeric else ""
             klass = "" if numeric else ' class="name"'
             cell = html.escape(text.loc[index, column])
-            cells.append(f"<td{klass}{shade}>{cell if numeric else cell.replace('/', '/<wbr>')}</td>")
+            if bounds is not None and cell and np.isfinite(bounds[0][i, j]) and np.isfinite(bounds[1][i, j]):
+                interval = f"[{bounds[0][i, j]:.{table.decimals}f}, {bounds[1][i, j]:.{table.decimals}f}]"
+                shade += f' title="{LEVEL:.0%} interval {interval}"'
+                cell += f'<span class="ci">{interval}</span>'
+            cells.append(f"<td{klass}{shade}>{cell if numeric else cell.replace('/', '/<wbr>').replace(' ≈ ', ' ≈<wbr> ')}</td>")
         row_class = ' class="average"' if index == AVERAGE else ""
         rows.append(f"<tr{row_class}><th>{html.escape(str(index))}</th>{''.join(cells)}</tr>")
     return (f'<figure class="table"><table><thead><tr><th>Transform.</th>{head}</tr></thead>'
@@ -83,7 +91,8 @@ def render_html(report: Report) -> str:
             parts.append("<h3>Winners</h3>" + _table_html(section.winners, metric_style=False))
         if section.plot:
             parts.append(f'<figure><img src="{html.escape(section.plot)}" alt="{html.escape(section.title)} against strength">'
-                         "<figcaption>Mean per strength (not cumulative), one line per setting.</figcaption></figure>")
+                         "<figcaption>Mean per strength (not cumulative), one line per setting; error bars: "
+                         f"{LEVEL:.0%} bootstrap intervals.</figcaption></figure>")
         for setting, image in section.renderings:
             parts.append(f'<figure><img src="{html.escape(image)}" alt="points of {html.escape(setting)}">'
                          f"<figcaption>{html.escape(setting)}: detected points (red) on the null shape and on one "
@@ -103,11 +112,16 @@ def build_report(
     renderings: bool = True,
     render_strength: int = 5,
     title: str = "shrecbench report",
+    n_boot: int = N_BOOT,
+    seed: int = SEED,
+    markdown_intervals: bool = False,
 ) -> dict[str, Path]:
     """Write ``report.html``, ``report.md`` and their figures for a results directory (or table file).
 
     ``out`` defaults to ``RESULTS/report`` (beside the table for a file). Renderings of detected
-    points need the results directory (its stored points and data set). Returns the paths written.
+    points need the results directory (its stored points and data set). Intervals (``n_boot``
+    bootstrap resamples, ``seed``) are in the HTML always, in the Markdown tables with
+    ``markdown_intervals``. Returns the paths written.
     """
     frame, store, run = content.load_results(results)
     base = Path(results) if Path(results).is_dir() else Path(results).parent
@@ -116,8 +130,8 @@ def build_report(
     figures.mkdir(parents=True, exist_ok=True)
     for stale in figures.glob("*.png"):  # figures of an earlier report of other settings
         stale.unlink()
-    report = content.build(frame, figures, store, run, renderings, render_strength, title)
+    report = content.build(frame, figures, store, run, renderings, render_strength, title, n_boot, seed)
     paths = {"html": out / "report.html", "markdown": out / "report.md"}
     atomic_write_bytes(paths["html"], render_html(report).encode())
-    atomic_write_bytes(paths["markdown"], render_markdown(report).encode())
+    atomic_write_bytes(paths["markdown"], render_markdown(report, markdown_intervals).encode())
     return paths

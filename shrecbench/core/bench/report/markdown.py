@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+from shrecbench.core.bench.report.confidence import interval_text
 from shrecbench.core.bench.report.content import Report
 from shrecbench.core.bench.report.tables import markdown_table
 
 
-def render_markdown(report: Report) -> str:
-    """The whole report as one Markdown document."""
+def render_markdown(report: Report, intervals: bool = False) -> str:
+    """The whole report as one Markdown document (``intervals``: cells as ``value [low, high]``)."""
     lines = [f"# {report.title}", ""]
     lines += [f"- **{label}:** {value}" for label, value in report.facts]
     for section in report.sections:
         lines += ["", f"## {section.title}", ""]
         for table in section.tables:
-            lines += [f"### {table.setting}", "", markdown_table(table.frame, table.decimals), "", f"*{table.caption}*", ""]
+            shown = (interval_text(table.frame, table.low, table.high, table.decimals)
+                     if intervals and table.low is not None and table.high is not None else table.frame)
+            lines += [f"### {table.setting}", "", markdown_table(shown, table.decimals), "", f"*{table.caption}*", ""]
         if section.winners is not None:
             lines += ["### Winners", "", markdown_table(section.winners.frame), "", f"*{section.winners.caption}*", ""]
         if section.plot:

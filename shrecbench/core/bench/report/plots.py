@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -35,8 +35,13 @@ def strength_plot(
     metric: str,
     path: str | os.PathLike[str],
     title: str = "",
+    bands: Mapping[str, tuple[pd.DataFrame, pd.DataFrame]] | None = None,
 ) -> Path:
-    """One panel per class (and one for the Average): ``metric`` against strength, one line per setting."""
+    """One panel per class (and one for the Average): ``metric`` against strength, one line per setting.
+
+    ``bands[setting]`` = (low, high) tables laid out as :func:`per_strength` draw each point's
+    interval as an error bar.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -56,8 +61,18 @@ def strength_plot(
         panel = panels[index]
         for k, (setting, table) in enumerate(tables.items()):
             if panel in table.index:
-                ax.plot(list(STRENGTHS), table.loc[panel].to_numpy(dtype=float), marker="o", markersize=3,
+                y = table.loc[panel].to_numpy(dtype=float)
+                ax.plot(list(STRENGTHS), y, marker="o", markersize=3,
                         linewidth=1.4, color=colours(k % colours.N), label=setting)
+                low, high = (bands or {}).get(setting, (None, None))
+                if low is not None and panel in low.index:
+                    lo = low.loc[panel].reindex(list(STRENGTHS)).to_numpy(dtype=float)
+                    hi = high.loc[panel].reindex(list(STRENGTHS)).to_numpy(dtype=float)
+                    shown = np.isfinite(y) & np.isfinite(lo) & np.isfinite(hi)
+                    offset = (k - (len(tables) - 1) / 2) * 0.06  # side by side, not on top of each other
+                    ax.errorbar(np.asarray(STRENGTHS, dtype=float)[shown] + offset, y[shown],
+                                yerr=np.clip([y[shown] - lo[shown], hi[shown] - y[shown]], 0, None),
+                                fmt="none", ecolor=colours(k % colours.N), elinewidth=0.9, capsize=1.5, alpha=0.8)
         ax.set_title(CLASS_TITLES.get(panel, panel), fontsize=9, fontweight="bold" if panel == "Average" else None)
         ax.set_xticks(list(STRENGTHS))
         ax.grid(alpha=0.3)

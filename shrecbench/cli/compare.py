@@ -1,0 +1,57 @@
+"""``shrecbench compare RESULTS A B``: A minus B per class and strength, with its paired interval."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import click
+
+from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
+
+
+def _number(value: float) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)
+
+
+@click.command("compare")
+@click.argument("results", type=click.Path())
+@click.argument("a")
+@click.argument("b")
+@click.option("--metric", default=None, help="The metric to compare [default: the one the settings' tables rank by].")
+@click.option("--n-boot", type=click.IntRange(1), default=N_BOOT, show_default=True, help="Bootstrap resamples.")
+@click.option("--seed", type=int, default=SEED, show_default=True, help="Seed of the bootstrap.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON: one record per cell.")
+def compare_command(results, a, b, metric, n_boot, seed, as_json) -> None:  # type: ignore[no-untyped-def]
+    """Setting A minus setting B per class and strength (the tables' layout), on the shapes both finished.
+
+    Each cell is the mean paired difference with its 95% interval from a two-level bootstrap over
+    null and transformed shapes (docs/statistics.md); * marks a cell whose interval excludes 0.
+    RESULTS is a results directory or a results table.
+    """
+    from shrecbench.core.bench.report.confidence import compare_settings, interval_text
+    from shrecbench.core.bench.report.content import load_results
+    from shrecbench.core.bench.report.tables import markdown_table, style_of
+
+    frame, _, _ = load_results(results)
+    difference = compare_settings(frame, a, b, metric, n_boot, seed, LEVEL, where=str(results))
+    style = style_of(difference.metric)
+    if as_json:
+        cells = [{"row": r.row, "column": r.column, "difference": _number(r.difference), "low": _number(r.low),
+                  "high": _number(r.high), "significant": bool(r.significant)} for r in difference.tidy().itertuples()]
+        click.echo(json.dumps({"a": a, "b": b, "metric": difference.metric, "scale": style.scale,
+                               "shapes": difference.shapes, "n_boot": n_boot, "seed": seed, "level": LEVEL,
+                               "cells": cells}, indent=2))
+        return
+    text = interval_text(difference.estimate, difference.low, difference.high, style.decimals, signed=True)
+    text = text.where(~difference.significant, text + " *")
+    unit = " (percent)" if style.scale == 100 else ""
+    click.echo(f"{a} minus {b}: {difference.metric}{unit}, mean paired difference on the {difference.shapes} "
+               f"shapes both finished")
+    click.echo(f"[{LEVEL:.0%} interval: two-level bootstrap, {n_boot} resamples, seed {seed}]; "
+               "* the interval excludes 0")
+    click.echo("")
+    click.echo(markdown_table(text, style.decimals))
+
+
+COMMANDS = [compare_command]
