@@ -66,11 +66,12 @@ class Difference(IntervalTable):
                             index=self.estimate.index, columns=self.estimate.columns)
 
     def tidy(self) -> pd.DataFrame:
-        """One row per cell: ``row``, ``column``, ``difference``, ``low``, ``high``, ``significant``."""
+        """One row per cell with a value: ``row``, ``column``, ``difference``, ``low``, ``high``, ``significant``."""
         parts = {"difference": self.estimate, "low": self.low, "high": self.high, "significant": self.significant}
         long = pd.concat({k: v.stack() for k, v in parts.items()}, axis=1)
         long.index.names = ["row", "column"]
-        return long.reset_index().astype({"significant": bool})
+        long = long[pd.to_numeric(long["difference"]).notna()]
+        return long.reset_index().astype({"difference": float, "low": float, "high": float, "significant": bool})
 
 
 def check_bootstrap(n_boot: int, level: float) -> None:

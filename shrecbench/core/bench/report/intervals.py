@@ -66,14 +66,14 @@ def two_level_weights(clusters: np.ndarray, draws: np.ndarray, rng: np.random.Ge
 def weighted_means(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Replicates of the mean of each row of ``values`` ``(k, m)`` under ``weights`` ``(B, m)``: ``(k, B)``.
 
-    NaN values are left out (as pandas' ``mean`` does for the point estimate). Computed around each
-    row's plain mean, so a constant row gives exactly its value; a replicate whose weights all fall
-    on NaN values is NaN.
+    NaN values are left out (as pandas' ``mean`` does for the point estimate). Computed as offsets
+    from each row's median, so a constant row gives exactly its value in every replicate (a
+    zero-width interval); a replicate whose weights all fall on NaN values is NaN.
     """
     values = np.atleast_2d(np.asarray(values, dtype=np.float64))
     finite = np.isfinite(values)
     with np.errstate(invalid="ignore", divide="ignore"):
-        centre = np.where(finite.any(axis=1), np.nansum(np.where(finite, values, 0), axis=1) / finite.sum(axis=1), np.nan)
+        centre = np.array([np.median(row[ok]) if ok.any() else np.nan for row, ok in zip(values, finite)])
         offsets = np.where(finite, values - centre[:, None], 0.0)
         total = weights @ finite.T.astype(np.float64)  # (B, k)
         means = centre[None, :] + (weights @ offsets.T) / total

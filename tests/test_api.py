@@ -1,0 +1,161 @@
+"""The Python API: docs/python.md's worked example runs as written; in-process plugins; compare and table."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import shrecbench
+from shrecbench.core import Correspondence, Mesh, Param, ParameterError, PluginError, hookimpl
+from shrecbench.core.bench import inprocess
+from shrecbench.core.bench.dataset import DatasetWriter
+from shrecbench.core.bench.report.confidence import Difference
+from shrecbench.testing import icosphere
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "python.md"
+
+
+def worked_example() -> str:
+    """The first Python block after the heading 'A worked example' of docs/python.md."""
+    text = DOCS.read_text()
+    after = text.split("## A worked example", 1)[1]
+    return after.split("```python\n", 1)[1].split("```", 1)[0]
+
+
+def rotation(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    """Two null shapes (a ball, an egg) with isometry (tilted), noise and scale at strengths 1-3."""
+    root = tmp_path_factory.mktemp("tiny") / "data"
+    writer = DatasetWriter(root, seed=0, generator={"name": "tests"})
+    rng = np.random.default_rng(0)
+    sphere = icosphere(3, radius=20.0)
+    for name, stretch in (("ball", (1.0, 1.0, 1.0)), ("egg", (1.0, 0.8, 1.4))):
+        null = Mesh(sphere.vertices * np.array(stretch), sphere.faces, name=name)
+        writer.add_null(null)
+        for klass in ("isometry", "noise", "scale"):
+            for s in (1, 2, 3):
+                v, info = null.vertices.copy(), {}
+                if klass == "isometry":
+                    v = v @ rotation(0.3 * s).T
+                elif klass == "noise":
+                    v = v + rng.normal(scale=0.1 * s, size=v.shape)
+                else:
+                    v, info = v * (1 + 0.25 * s), {"scale": 1 + 0.25 * s}
+                writer.add_shape(name, klass, s, null.with_vertices(v), Correspondence.identity(null.n_vertices), s,
+                                 {"name": klass}, {}, info)
+    return root
+
+
+@pytest.fixture
+def clean_plugins():
+    yield
+    for name in inprocess.names():
+        inprocess.remove(name)
+
+
+def test_the_worked_example_of_docs_python_md_runs_as_written(tiny, tmp_path, monkeypatch, clean_plugins):
+    monkeypatch.setattr("shrecbench.core.bench.default_data.default_dataset", lambda: tiny)  # in place of the embedded one
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    namespace: dict = {}
+    exec(compile(worked_example(), str(DOCS), "exec"), namespace)
+    frame, difference = namespace["frame"], namespace["difference"]
+    assert set(frame["setting"]) == {"highest", "H1"} and (frame["status"] == "ok").all()
+    assert frame["shape"].nunique() == 18 and frame.attrs["results"].startswith(str(tmp_path))
+    assert isinstance(difference, Difference) and (difference.a, difference.b) == ("highest", "H1")
+    tidy = difference.tidy()
+    assert set(tidy["row"]) == {"Isometry", "Noise", "Scale", "Average"}
+    assert ((tidy["low"] <= tidy["difference"] + 1e-9) & (tidy["difference"] <= tidy["high"] + 1e-9)).all()
+    # the frame's own numbers: the difference of the two settings' tables on their (common, all) shapes
+    a, b = shrecbench.table(frame, "highest"), shrecbench.table(frame, "H1")
+    np.testing.assert_allclose(difference.estimate.to_numpy(float), (a.estimate - b.estimate).to_numpy(float),
+                               atol=1e-9)
+    assert "notebook" in inprocess.names()
+
+
+class Highest:
+    def __init__(self, count: int):
+        self.count = count
+
+    def detect(self, mesh, ctx):
+        return np.argsort(mesh.vertices[:, 2])[-self.count:]
+
+
+class Toy:
+    @hookimpl
+    def shrecbench_register_detectors(self, register):
+        register("toy-top", Highest, summary="highest vertices", params=[Param("count", int, 10, "points", low=1)])
+
+
+def test_an_in_process_plugin_runs_in_this_process_only(tiny, tmp_path, clean_plugins):
+    shrecbench.register_plugin(Toy(), name="toy")
+    with pytest.raises(ParameterError, match="plugin 'toy' is defined in this process.*jobs=1"):
+        shrecbench.evaluate(detectors=["toy-top"], data=tiny, out=tmp_path / "a", jobs=2, progress=False)
+    # a run without it can still use worker processes: the toy is not passed to them
+    frame = shrecbench.evaluate(detectors=["fps:count=5"], data=tiny, out=tmp_path / "b", classes=["noise"],
+                                strengths=[1], progress=False)
+    assert (frame["status"] == "ok").all()
+    frame = shrecbench.evaluate(detectors=["toy-top:count=7"], data=tiny, out=tmp_path / "c", classes=["noise"],
+                                strengths=[1], progress=False)
+    assert (frame["status"] == "ok").all() and set(frame["n_points"]) == {7}
+    assert set(frame["distribution"]) == {"(local)"}
+    shrecbench.unregister_plugin("toy")
+    with pytest.raises(PluginError, match="toy-top"):
+        shrecbench.evaluate(detectors=["toy-top"], data=tiny, out=tmp_path / "d", progress=False)
+
+
+def test_plugin_objects_can_be_given_to_evaluate_directly(tiny, tmp_path, clean_plugins):
+    frame = shrecbench.evaluate(detectors=["toy-top"], data=tiny, out=tmp_path / "e", plugins=[Toy()],
+                                classes=["scale"], strengths=[2], progress=False)
+    assert (frame["status"] == "ok").all() and inprocess.names() == ["Toy"]
+
+
+class Nothing:
+    pass
+
+
+class TakesH1:
+    @hookimpl
+    def shrecbench_register_detectors(self, register):
+        register("H1", Highest, summary="a second H1", params=[Param("count", int, 10, "points")])
+
+
+class Broken:
+    @hookimpl
+    def shrecbench_register_detectors(self, register):
+        register("broken", Highest, summary="x", params=[Param("count", int, 10, "points")], preset={"nope": 1})
+
+
+@pytest.mark.parametrize("plugin, message", [
+    (Nothing(), "plugin 'Nothing' registers nothing"),
+    (TakesH1(), "plugin 'TakesH1' registers names another plugin has: detector 'H1'"),
+    (Broken(), "plugin 'Broken': registration failed: PluginError: detector 'broken': preset sets undeclared"),
+])
+def test_a_plugin_that_cannot_be_registered_is_a_clear_error(plugin, message, clean_plugins):
+    with pytest.raises(PluginError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        shrecbench.register_plugin(plugin)
+    assert inprocess.names() == []
+
+
+def test_two_in_process_plugins_cannot_claim_one_name(clean_plugins):
+    shrecbench.register_plugin(Toy(), name="one")
+    shrecbench.register_plugin(Toy(), name="one")  # the same name again: a replacement (a re-run cell)
+    with pytest.raises(PluginError, match="detector 'toy-top'"):
+        shrecbench.register_plugin(Toy(), name="two")
+
+
+def test_import_shrecbench_does_not_import_the_api():
+    code = "import sys, shrecbench; print('pandas' in sys.modules, 'shrecbench.api' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.split() == ["False", "False"]
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        shrecbench.nope  # noqa: B018
