@@ -88,6 +88,7 @@ def _class_rows(frame: pd.DataFrame) -> list[tuple[str, str]]:
 
 
 def _metric_of(frame: pd.DataFrame, setting: str, metric: str | None) -> str:
+    """``metric``, or the one the tables of ``setting``'s kind rank by (the only place this module asks)."""
     if metric:
         return metric
     kind = frame.loc[frame["setting"] == setting, "kind"].iloc[0]
@@ -263,8 +264,7 @@ def winners_table(
     ``best ≈ runner-up``.
     """
     check_bootstrap(n_boot, level)
-    kind = frame.loc[frame["setting"] == settings[0], "kind"].iloc[0]
-    metric = metric or tables.MAIN_METRIC[kind]
+    metric = _metric_of(frame, settings[0], metric)
     ranked = [s for s in settings if ((frame["setting"] == s) & (frame["status"] == "ok")).any()]
     shapes = tables.common_shapes(frame, ranked)
     same = frame[frame["shape"].isin(shapes)]
