@@ -11,7 +11,7 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 _API = ("evaluate", "compare", "table", "report", "register_plugin", "unregister_plugin")
 """The Python API (:mod:`shrecbench.api`), imported on first use so ``import shrecbench`` stays light."""
 
-__all__ = ["__version__", *_API]
+__all__ = ["__version__", "compare", "evaluate", "register_plugin", "report", "table", "unregister_plugin"]
 
 
 def __getattr__(name: str) -> Any:

@@ -67,7 +67,7 @@ def test_the_worked_example_of_docs_python_md_runs_as_written(tiny, tmp_path, mo
     monkeypatch.setattr("shrecbench.core.bench.default_data.default_dataset", lambda: tiny)  # in place of the embedded one
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     namespace: dict = {}
-    exec(compile(worked_example(), str(DOCS), "exec"), namespace)
+    exec(compile(worked_example(), str(DOCS), "exec"), namespace)  # noqa: S102 (the documented code, run as written)
     frame, difference = namespace["frame"], namespace["difference"]
     assert set(frame["setting"]) == {"highest", "H1"} and (frame["status"] == "ok").all()
     assert frame["shape"].nunique() == 18 and frame.attrs["results"].startswith(str(tmp_path))

@@ -193,8 +193,8 @@ def interval_table(
     shapes = _finished(frame, setting, metric)
     rows, columns, estimate, reps = replicates(frame, [setting], metric, shapes, layout, n_boot, seed)
     low, high = percentile_interval(reps[0], level)
-    label = lambda a: _labelled(a, rows, columns, layout, frame)  # noqa: E731
-    return IntervalTable(label(estimate[0]), label(low), label(high), len(shapes), n_boot, seed, level)
+    estimate_, low_, high_ = (_labelled(x, rows, columns, layout, frame) for x in (estimate[0], low, high))
+    return IntervalTable(estimate_, low_, high_, len(shapes), n_boot, seed, level)
 
 
 def known_setting(frame: pd.DataFrame, setting: str, where: str = "") -> None:
@@ -243,8 +243,8 @@ def compare_settings(
     rows, columns, estimate, reps = replicates(frame, [a], metric, shapes, CUMULATIVE, n_boot, seed,
                                                values=values[:1] - values[1:])
     low, high = percentile_interval(reps[0], level)
-    label = lambda x: _labelled(x, rows, columns, CUMULATIVE, frame)  # noqa: E731
-    return Difference(label(estimate[0]), label(low), label(high), len(shapes), n_boot, seed, level, a, b, metric)
+    estimate_, low_, high_ = (_labelled(x, rows, columns, CUMULATIVE, frame) for x in (estimate[0], low, high))
+    return Difference(estimate_, low_, high_, len(shapes), n_boot, seed, level, a, b, metric)
 
 
 def winners_table(

@@ -191,8 +191,8 @@ def build(
         ("Metrics", "; ".join(f"{m['name']} {json.dumps(m.get('params', {}), sort_keys=True)}" for m in run.get("metrics", []))
          or ", ".join(sorted(set(frame["metric"])))),
         ("Failed units", str(len(tables.failures(frame)))),
-        ("Intervals", f"{LEVEL:.0%} two-level bootstrap over null and transformed shapes, {n_boot} resamples, seed {seed} "
-                      "(docs/statistics.md)"),
+        ("Intervals", (f"{LEVEL:.0%} two-level bootstrap over null and transformed shapes, {n_boot} resamples, "
+                       f"seed {seed} (docs/statistics.md)")),
     ]
     radius = radius_fact(frame)
     if radius:
