@@ -109,7 +109,8 @@ def test_intervals_shrink_as_shapes_are_added_like_the_standard_error_of_a_mean(
 def test_the_two_level_variance_matches_its_closed_form():
     rng = np.random.default_rng(11)
     clusters, members = 12, 6
-    values = (rng.normal(0, 1.0, clusters)[:, None] + rng.normal(0, 0.5, (clusters, members))).ravel()
+    # within-null spread comparable to the between-null one, so that each level's share shows
+    values = (rng.normal(0, 0.3, clusters)[:, None] + rng.normal(0, 1.0, (clusters, members))).ravel()
     cluster = np.repeat(np.arange(clusters), members)
     draw_rng = np.random.default_rng(5)
     weights = two_level_weights(cluster, null_draws(clusters, 8000, draw_rng), draw_rng)
