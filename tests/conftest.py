@@ -13,6 +13,13 @@ from shrecbench.core import read_mesh  # noqa: E402
 from shrecbench.testing import icosphere, tosca_dir  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def private_run_cache(tmp_path_factory, monkeypatch):
+    """Each test its own run cache (finished results are shared across runs through it), so no test
+    is served results another test computed; subprocesses inherit it through the environment."""
+    monkeypatch.setenv("SHRECBENCH_RUN_CACHE", str(tmp_path_factory.mktemp("run-cache")))
+
+
 @pytest.fixture(scope="session")
 def tosca():
     path = tosca_dir()

@@ -4,6 +4,7 @@ hand-made tables and frames with known answers, and the command end to end on sm
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -262,8 +263,22 @@ def test_reproduce_generates_the_data_set_from_meshes(tmp_path, monkeypatch):
     assert "embedded" not in result.output and "45 shapes generated" in result.output
     record = json.loads((out / "reproduce.json").read_text())
     assert record["source"] == str(meshes) and record["nulls"] == ["bunny"]
-    assert Path(record["dataset"]) == out / "dataset" and (out / "dataset" / "manifest.json").exists()
-    from shrecbench.core.bench.reproduce import rewrite_documents
+    from shrecbench.core.bench.reproduce import generated_dataset_dir, rewrite_documents
+
+    dataset = generated_dataset_dir(meshes)
+    assert Path(record["dataset"]) == dataset and (dataset / "manifest.json").exists()
+    assert dataset.is_relative_to(Path(os.environ["SHRECBENCH_RUN_CACHE"]))
+    # a second reproduction into another OUT reuses the data set and every finished unit
+    again = CliRunner().invoke(main, ["reproduce", "--settings", "H1", "--nulls", "bunny", "-o", str(tmp_path / "out2"),
+                                      "--no-renderings", "--no-progress"])
+    assert again.exit_code == 0, again.output
+    assert "reusing" in again.output and "generated" not in again.output.split("reusing")[0]
+    first = pd.read_csv(out / "results" / "results.csv")
+    second = pd.read_csv(tmp_path / "out2" / "results" / "results.csv")
+    pd.testing.assert_frame_equal(first, second)
+    # an edited source mesh is another data set
+    (meshes / "bunny.off").write_text((meshes / "bunny.off").read_text() + "\n")
+    assert generated_dataset_dir(meshes) != dataset
 
     notes = tmp_path / "notes.md"
     notes.write_text("## average-H1\n\nwritten by hand\n")

@@ -42,7 +42,8 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
               help="Also load the plugin module MODULE (importable name), besides the installed ones.")
 @click.option("--format", "results_format", type=click.Choice(["csv", "parquet"]), default="csv", show_default=True,
               help="Format of the results table.")
-@click.option("--no-cache", is_flag=True, help="Keep no disk cache of the null shapes' geodesic fields.")
+@click.option("--no-cache", is_flag=True,
+              help="Reuse and keep nothing across runs (shape quantities, finished results): compute everything.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radius, radius_unit, radius_fraction, ball, metrics,  # type: ignore[no-untyped-def]
                      resume, retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:

@@ -59,6 +59,16 @@ def cache_root() -> Path:
     return Path(env).expanduser() if env else Path.home() / ".cache" / "shrecbench"
 
 
+def run_cache_root() -> Path:
+    """Where runs keep shape quantities and finished results by content, for every later run to reuse.
+
+    ``$SHRECBENCH_RUN_CACHE`` if set, else ``cache_root()/runs``. Safe to delete at any time (it
+    only costs recomputation); entries are keyed by content and by the versions of the methods.
+    """
+    env = os.environ.get("SHRECBENCH_RUN_CACHE")
+    return Path(env).expanduser() if env else cache_root() / "runs"
+
+
 def sample_mesh_dir() -> Path:
     """Where pymeshlab installed its sample meshes."""
     try:

@@ -125,6 +125,14 @@ class RunConfig:
     """BLAS/OpenMP threads for the job (threadpoolctl); ``None`` leaves the process default."""
     retry_failed: bool = False
     """Recompute methods that failed on a null shape instead of reusing the stored failure."""
+    results_cache: str | None = None
+    """The shared results cache (units and null outputs by key, across runs); ``None`` for none."""
+
+    def open_store(self) -> "ResultsStore":
+        """The run's results store, with its shared results cache."""
+        from shrecbench.core.bench.store import ResultsStore
+
+        return ResultsStore(self.store, self.results_cache)
 
 
 @dataclass(frozen=True)
@@ -185,8 +193,22 @@ def null_key(null_hash: str, identity: dict[str, Any]) -> str:
     return digest({"null": null_hash, "method": identity})
 
 
-def unit_key(shape_hash: str, null_hash: str, identity: dict[str, Any], metrics: list[dict[str, Any]]) -> str:
-    return digest({"shape": shape_hash, "null": null_hash, "method": identity, "metrics": metrics})
+def unit_key(shape_hash: str, null_hash: str, identity: dict[str, Any], metrics: list[dict[str, Any]],
+             generated: dict[str, Any] | None = None) -> str:
+    """The key of a (shape, method) unit: everything its record depends on, by content.
+
+    ``generated`` are the facts of the shape's generation besides its mesh (class, strength,
+    seed, parameters, info: they fix the ground truth and the known scale), so equal keys mean
+    equal records even across data sets and results directories.
+    """
+    return digest({"shape": shape_hash, "null": null_hash, "method": identity, "metrics": metrics,
+                   "generated": generated or {}})
+
+
+def generation_facts(entry: "ShapeEntry") -> dict[str, Any]:
+    """What besides its mesh determines a transformed shape's units (see :func:`unit_key`)."""
+    return {"class": entry.klass, "strength": entry.strength, "seed": entry.seed, "params": entry.params,
+            "info": entry.info}
 
 
 # -- execution ----------------------------------------------------------------------------------------
@@ -292,7 +314,7 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
     config = job.config
     with limited_threads(config.threads):
         registry = build_registry(config.plugins)
-        store = ResultsStore(config.store)
+        store = config.open_store()
         dataset = Dataset.open(config.dataset)
         null_hash = dataset.nulls[job.null].hash
         mesh = dataset.load_null(job.null)
@@ -341,7 +363,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     records: list[dict[str, Any]] = []
     with limited_threads(config.threads):
         registry = build_registry(config.plugins)
-        store = ResultsStore(config.store)
+        store = config.open_store()
         dataset = Dataset.open(config.dataset)
         entry = next((s for s in dataset.shapes if s.id == job.shape), None)
         if entry is None:

@@ -3,9 +3,11 @@
 :func:`reproduce` runs four timed stages into one output directory ``OUT``:
 
 1. **dataset**: the TOSCA null shapes and their poses (``data``, else ``$SHRECBENCH_TOSCA``) are
-   turned into the benchmark's data set in ``OUT/dataset`` (shapes already there are kept); a
-   ``data`` directory that already is a data set (it has a manifest) is used as it is. With
-   neither, the embedded default data set is used, and the caller is told where TOSCA is found.
+   turned into the benchmark's data set in the run cache (:func:`generated_dataset_dir`: one
+   directory per content of the source meshes and identity of the transformations, so a second
+   reproduction, into any ``OUT``, reuses it); a ``data`` directory that already is a data set (it
+   has a manifest) is used as it is. With neither, the embedded default data set is used, and the
+   caller is told where TOSCA is found.
 2. **evaluate**: the settings paired as the paper pairs them (:data:`shrecbench.core.bench.paper.SETTINGS`)
    by :func:`shrecbench.core.bench.runner.evaluate` into ``OUT/results`` (always resumed: a re-run
    computes only what is missing or changed).
@@ -89,13 +91,55 @@ def prepare_dataset(source: Path | None, out: Path, nulls: Sequence[str] | None,
         raise DatasetError(f"{source}: no such directory of TOSCA meshes")
     from shrecbench.core.bench.generate import generate_dataset
 
-    target = out / "dataset"
+    target = generated_dataset_dir(source)
+    marker = target / GENERATED
+    done, complete = _generated(marker)
+    if complete or (nulls and set(nulls) <= done):
+        say(f"data set: reusing {target} (generated earlier from the same meshes and transformations)")
+        return target, False
     report = generate_dataset(source, target, nulls=list(nulls) if nulls else None, jobs=jobs)
     say(f"data set: {len(report.generated)} shapes generated, {len(report.skipped)} already there, "
         f"{len(report.failed)} failed -> {target}")
     for shape, error in report.failed:
         log.warning("could not generate %s: %s", shape, error)
+    if not report.failed:
+        generated = sorted(done | set(Dataset.open(target).nulls))
+        record = {"nulls": generated, "complete": complete or not nulls}
+        atomic_write_bytes(marker, (json.dumps(record) + "\n").encode())
     return target, False
+
+
+GENERATED = "generated.json"
+"""Written into a generated data set once every shape of the listed null shapes was generated."""
+
+
+def generated_dataset_dir(source: Path) -> Path:
+    """Where the data set of the TOSCA meshes in ``source`` is generated: ``RUN_CACHE/datasets/<key>``.
+
+    The key digests the bytes of every mesh file in ``source`` and each registered transformation's
+    name, version and default parameters, so another source, an edited mesh or a new transformation
+    version gets a directory of its own; a data set there is complete once :data:`GENERATED` says so.
+    """
+    import hashlib
+
+    from shrecbench.core.bench.default_data import run_cache_root
+    from shrecbench.core.bench.generate import mesh_files
+    from shrecbench.core.bench.jobs import digest
+    from shrecbench.core.plugin.registry import default_registry
+
+    files = {path.name: hashlib.sha256(path.read_bytes()).hexdigest() for path in mesh_files(source)}
+    transformations = {info.name: [info.version, info.resolve({})] for info in default_registry().infos("transformation")}
+    key = digest({"files": files, "transformations": transformations, "seed": 0})
+    return run_cache_root() / "datasets" / key[:20]
+
+
+def _generated(marker: Path) -> tuple[set[str], bool]:
+    """The null shapes whose shapes were all generated, and whether every null shape of the source was."""
+    try:
+        record = json.loads(marker.read_text())
+        return set(record["nulls"]), bool(record.get("complete"))
+    except (OSError, ValueError, KeyError, TypeError):
+        return set(), False
 
 
 def _check_nulls(dataset: Path, nulls: Sequence[str] | None) -> list[str]:

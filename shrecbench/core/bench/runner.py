@@ -45,6 +45,7 @@ from shrecbench.core.bench.jobs import (
     metric_identity,
     run_null_job,
     run_shape_job,
+    generation_facts,
     unit_key,
 )
 from shrecbench.core.plugin.registry import Registry
@@ -195,7 +196,7 @@ def plan(
     retry_failed: bool = False,
 ) -> Plan:
     """The units a run needs, and the jobs for those not yet in the store."""
-    store = ResultsStore(config.store)
+    store = config.open_store()
     entries = dataset.select(classes, strengths, nulls)
     if not entries:
         raise DatasetError(f"{dataset.root}: no transformed shapes match the selection")
@@ -209,7 +210,7 @@ def plan(
         methods, keys = [], []
         for spec in config.methods:
             ids = [metric_ids[m] for m in config.metrics if applies[m] == spec.kind]
-            key = unit_key(entry.hash, null_hash, identities[spec], ids)
+            key = unit_key(entry.hash, null_hash, identities[spec], ids, generation_facts(entry))
             result.units.append(Unit(entry.id, spec.label, key))
             record = store.read_unit(entry.id, spec.label, key)
             if record is None or (retry_failed and record.get("status") != "ok"):
@@ -303,7 +304,7 @@ def _null_crashed(job: NullJob, plan_: Plan, exc: WorkerDied) -> NullJob | None:
     from shrecbench.core.bench.jobs import _ordered, null_key
 
     registry = build_registry(job.config.plugins)
-    store = ResultsStore(job.config.store)
+    store = job.config.open_store()
     ordered = _ordered(job.methods)
     spec = ordered[_crashed_index(ordered, job.null, exc)]
     key = null_key(plan_.dataset.nulls[job.null].hash, method_identity(spec, registry))
@@ -321,7 +322,7 @@ def _shape_crashed(job: ShapeJob, plan_: Plan, exc: WorkerDied) -> tuple[list[di
     index = _crashed_index(job.methods, job.shape, exc)
     spec, key = job.methods[index], job.keys[index]
     record = _failure_record(job, plan_, spec, key, f"WorkerDied: {exc.reason}")
-    ResultsStore(job.config.store).write_unit(record)
+    job.config.open_store().write_unit(record)
     log.error("%s on %s: %s", spec.label, job.shape, exc.reason)
     rest = ShapeJob(job.config, job.shape, job.methods[index + 1:], job.keys[index + 1:])
     return [record], (rest if rest.methods else None)
@@ -347,7 +348,7 @@ def _failure_record(job: ShapeJob, plan_: Plan, spec: MethodSpec, key: str, erro
 
 def _record_job_failure(job: ShapeJob, plan_: Plan, exc: BaseException) -> list[dict[str, Any]]:
     """Failure records for the units of a job that raised outside any plugin call (not expected)."""
-    store = ResultsStore(job.config.store)
+    store = job.config.open_store()
     records = []
     for spec, key in zip(job.methods, job.keys):
         if store.read_unit(job.shape, spec.label, key) is not None:
@@ -360,7 +361,7 @@ def _record_job_failure(job: ShapeJob, plan_: Plan, exc: BaseException) -> list[
 
 def collect(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None = None) -> pd.DataFrame:
     """The tidy table of the plan's units and of ``earlier`` runs' units of other settings, in the paper's order."""
-    store = ResultsStore(plan_.config.store)
+    store = plan_.config.open_store()
     wanted = [(u.shape, u.setting, u.key) for u in plan_.units]
     mine = {u.setting for u in plan_.units}
     for setting, units in (earlier or {}).items():
@@ -436,8 +437,10 @@ def evaluate(
     cores divided by ``jobs``). With ``isolate`` (the default) they are isolated workers: a
     native crash or a unit running past ``unit_timeout`` seconds becomes that unit's failure row
     and the run goes on; ``isolate=False`` with ``jobs=1`` runs in this process. ``executor``
-    replaces the local workers (any :class:`concurrent.futures.Executor`). ``cache`` is the null
-    shapes' disk cache (``True``: ``out/cache``; ``None``/``False``: none). A ``KeyboardInterrupt``
+    replaces the local workers (any :class:`concurrent.futures.Executor`). ``cache`` is where
+    shape quantities and finished results are kept by content across runs (``True``: the run
+    cache, :func:`~shrecbench.core.bench.default_data.run_cache_root`; a directory; ``None``/``False``:
+    none, everything is computed), see :func:`cache_dirs`. A ``KeyboardInterrupt``
     (or SIGTERM turned into one by the CLI) stops the workers, writes the table of what finished
     and raises :class:`Interrupted`.
     """
@@ -470,12 +473,12 @@ def evaluate(
         if resume and previous.get("dataset") and previous["dataset"] != str(root) and earlier:
             raise ShrecbenchError(f"{out} holds results on the data set {previous['dataset']}, not {root}: "
                                   "choose another --out to evaluate another data set")
-        cache_dir = str(out.resolve() / "cache") if cache is True else (str(cache) if cache else None)
+        cache_dir, results_cache = cache_dirs(cache)
         workers = executor is None and (jobs > 1 or isolate)
         if workers and threads is None:
             threads = threads_per_worker(jobs)
         config = RunConfig(str(root), str(out.resolve()), tuple(specs), tuple(metric_list), cache_dir, cache_shapes,
-                           tuple(plugins), threads, retry_failed)
+                           tuple(plugins), threads, retry_failed, results_cache)
         the_plan = plan(registry, config, dataset, classes, strengths, nulls, retry_failed)
         run = {
             "format": FORMAT, "dataset": str(root), "methods": [s.label for s in specs],
@@ -509,6 +512,22 @@ def evaluate(
             finished = sum(store.read_unit(u.shape, u.setting, u.key) is not None for u in the_plan.units)
             raise Interrupted(out, finished, len(the_plan.units))
     return frame
+
+
+def cache_dirs(cache: str | os.PathLike[str] | None | bool) -> tuple[str | None, str | None]:
+    """The shape-context disk cache and the shared results cache of a run's ``cache`` argument.
+
+    ``True``: ``RUN_CACHE/contexts`` and ``RUN_CACHE/results`` of the run cache; a directory
+    ``D``: ``D`` (contexts, as before) and ``D/results``; ``None``/``False``: neither.
+    """
+    if not cache:
+        return None, None
+    if cache is True:
+        from shrecbench.core.bench.default_data import run_cache_root
+
+        base = run_cache_root()
+        return str(base / "contexts"), str(base / "results")
+    return str(Path(cache)), str(Path(cache) / "results")
 
 
 def check_names(what: str, given: Sequence[str] | None, known: Sequence[str], where: str = "") -> None:

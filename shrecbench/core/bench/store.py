@@ -6,13 +6,20 @@
       run.json                                   what the last run asked for (data set, methods, metrics)
       units/<shape id>/<setting>-<key>.json      one finished (shape, method) unit and its metric values
       null/<null>/<setting>-<key>.npz            a method's output on a null shape (points, descriptors)
-      cache/                                     disk cache of the null shapes' contexts (geodesic fields)
       results.csv | results.parquet              the tidy table of the run
 
 Every file is written atomically, so a killed run leaves only complete units, and ``--resume``
 recomputes exactly the units that have no file. A unit's key is a digest of everything that
 determines it (shape and null hashes, the method's and metrics' names, resolved parameters and
 versions), so changing any of them recomputes instead of reusing a stale result.
+
+A store may have a **shared** results cache (``RUN_CACHE/results``, see
+:func:`shrecbench.core.bench.default_data.run_cache_root`): every finished unit and null-shape
+output that succeeded is also written there under its key alone, and a unit or output missing
+from ``OUT`` is looked up there (and copied into ``OUT``) before it is computed. Keys name content
+(mesh hashes, generation facts, method and metric identities), not paths, so a new ``--out`` on
+the same data reuses what an earlier run computed. Failures are never shared: a fresh run tries
+again.
 """
 
 from __future__ import annotations
@@ -74,8 +81,9 @@ def _json_default(value: Any) -> Any:
 class ResultsStore:
     """A results directory (see the module docstring)."""
 
-    def __init__(self, root: str | os.PathLike[str]):
+    def __init__(self, root: str | os.PathLike[str], shared: str | os.PathLike[str] | None = None):
         self.root = Path(root)
+        self.shared = Path(shared) if shared is not None else None
 
     def __repr__(self) -> str:
         return f"ResultsStore({str(self.root)!r})"
@@ -104,14 +112,36 @@ class ResultsStore:
     def has_unit(self, shape: str, setting: str, key: str) -> bool:
         return self.read_unit(shape, setting, key) is not None
 
+    def shared_unit_path(self, key: str) -> Path | None:
+        return None if self.shared is None else self.shared / "units" / key[:2] / f"{key}.json"
+
     def write_unit(self, record: dict[str, Any]) -> Path:
         path = self.unit_path(record["shape"], record["setting"], record["key"])
-        atomic_write_bytes(path, (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode())
+        data = (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode()
+        atomic_write_bytes(path, data)
+        shared = self.shared_unit_path(record["key"])
+        if shared is not None and record.get("status") == "ok":
+            _write_shared(shared, data)
         return path
 
     def read_unit(self, shape: str, setting: str, key: str) -> dict[str, Any] | None:
-        """The stored record of a unit, or ``None`` if there is none (or it is unreadable)."""
-        path = self.unit_path(shape, setting, key)
+        """The stored record of a unit, or ``None`` if there is none (or it is unreadable).
+
+        A unit missing here but in the shared results cache is copied here (as ``shape``/``setting``).
+        """
+        record = self._read_unit_file(self.unit_path(shape, setting, key), key)
+        if record is not None or self.shared is None:
+            return record
+        shared = self.shared_unit_path(key)
+        record = self._read_unit_file(shared, key) if shared is not None and shared.exists() else None
+        if record is None or record.get("status") != "ok":
+            return None
+        record["shape"], record["setting"] = shape, setting
+        atomic_write_bytes(self.unit_path(shape, setting, key),
+                           (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode())
+        return record
+
+    def _read_unit_file(self, path: Path, key: str) -> dict[str, Any] | None:
         if not path.exists():
             return None
         try:
@@ -153,14 +183,34 @@ class ResultsStore:
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         atomic_write_bytes(self.null_path(null, setting, key), buffer.getvalue())
+        shared = self.shared_null_path(key)
+        if shared is not None and output is not None and not error:
+            _write_shared(shared, buffer.getvalue())
+
+    def shared_null_path(self, key: str) -> Path | None:
+        return None if self.shared is None else self.shared / "null" / key[:2] / f"{key}.npz"
 
     def load_null(self, null: str, setting: str, key: str) -> tuple[MethodOutput | None, str] | None:
         """``(output, "")`` or ``(None, error it raised)``; ``None`` if nothing intact is stored (a miss).
 
         An unreadable file (truncated, foreign, for another key) is a miss with a warning, so it
-        is recomputed rather than failing every unit of that method.
+        is recomputed rather than failing every unit of that method. An output missing here but in
+        the shared results cache is copied here.
         """
         path = self.null_path(null, setting, key)
+        stored = self._load_null_file(path, key)
+        if stored is not None or self.shared is None:
+            return stored
+        shared = self.shared_null_path(key)
+        if shared is None or not shared.exists():
+            return None
+        stored = self._load_null_file(shared, key)
+        if stored is None or stored[0] is None:
+            return None
+        atomic_write_bytes(path, shared.read_bytes())
+        return stored
+
+    def _load_null_file(self, path: Path, key: str) -> tuple[MethodOutput | None, str] | None:
         if not path.exists():
             return None
         try:
@@ -266,6 +316,14 @@ def records_to_frame(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
     for column in ("n_points", "n_points_null"):
         frame[column] = pd.to_numeric(frame[column]).astype("Int64")
     return frame
+
+
+def _write_shared(path: Path, data: bytes) -> None:
+    """Write an entry of the shared results cache; a failure there (a full disk, a read-only cache) only warns."""
+    try:
+        atomic_write_bytes(path, data)
+    except OSError as exc:
+        log.warning("could not write the shared results cache entry %s (%s)", path, _first_line(exc))
 
 
 class ResultsTableError(ShrecbenchError):
