@@ -1,8 +1,10 @@
 """Benchmark: the whole reproduction (``shrecbench reproduce``), cold and warm, per stage and peak memory.
 
-Runs ``python -m shrecbench reproduce`` in a child process on a fresh output directory (cold: no
-cache, the data set generated from the meshes), then again on the same directory (warm: every
-per-shape output and result is on disk, so only the tables, report and comparison are rebuilt).
+Runs ``python -m shrecbench reproduce`` in a child process on a fresh output directory with an
+empty run cache of its own (cold: the data set generated from the meshes, everything computed),
+then again into a *new* output directory with the same run cache (warm: the data set and every
+finished unit come from the run cache by content, so only the tables, report and comparison are
+rebuilt; issue 15's "same cache, nothing changed, new --out").
 Prints the stage seconds of ``OUT/reproduce.json`` (dataset, evaluate, report, compare, total),
 the per-unit seconds of ``OUT/results/results.csv`` summed per setting (CPU-bound work, summed
 over the workers, so with ``--jobs 2`` their total is about twice the evaluate wall time), and the
@@ -56,15 +58,17 @@ def _tree_rss(pid: int) -> int:
     return total
 
 
-def run(tree: Path, args: argparse.Namespace, out: Path) -> dict:
+def run(tree: Path, args: argparse.Namespace, out: Path, run_cache: Path) -> dict:
     """One ``reproduce`` run; returns its stage seconds, per-setting unit seconds and peak memory."""
-    cmd = [sys.executable, "-m", "shrecbench", "reproduce", "--data", args.data, "-o", str(out),
+    cmd = [sys.executable, "-m", "shrecbench", "reproduce", "-o", str(out),
            "--jobs", str(args.jobs), "--no-renderings", "--no-progress"]
+    if args.data:
+        cmd += ["--data", args.data]
     if args.nulls:
         cmd += ["--nulls", args.nulls]
     if args.settings:
         cmd += ["--settings", args.settings]
-    env = dict(os.environ, PYTHONPATH=str(tree))
+    env = dict(os.environ, PYTHONPATH=str(tree), SHRECBENCH_RUN_CACHE=str(run_cache))
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         env.setdefault(var, "1")
     start = time.perf_counter()
@@ -108,7 +112,8 @@ def show(label: str, result: dict, base: dict | None, units: bool = True) -> Non
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default=os.environ.get("SHRECBENCH_TOSCA", "/work/shared/data/tosca"))
+    parser.add_argument("--data", default=os.environ.get("SHRECBENCH_TOSCA", "/work/shared/data/tosca"),
+                        help="TOSCA meshes ('' = the embedded default data set)")
     parser.add_argument("--nulls", default="cat0", help="comma-separated null shapes ('' = all)")
     parser.add_argument("--settings", default="", help="comma-separated settings ('' = all 14)")
     parser.add_argument("--jobs", type=int, default=2)
@@ -123,14 +128,15 @@ def main() -> None:
     try:
         base_cold = base_warm = None
         for i, tree in enumerate(trees):
-            out = work / f"tree{i}"
-            shutil.rmtree(out, ignore_errors=True)
-            cold = run(tree, args, out)
+            out, run_cache = work / f"tree{i}", work / f"tree{i}-run-cache"
+            for folder in (out, out.with_name(out.name + "-warm"), run_cache):
+                shutil.rmtree(folder, ignore_errors=True)
+            cold = run(tree, args, out, run_cache)
             show(f"[{tree}] cold", cold, base_cold)
             base_cold = base_cold or cold
             if not args.no_warm:
-                warm = run(tree, args, out)
-                show(f"[{tree}] warm (same OUT; units were stored by the cold run)", warm, base_warm, units=False)
+                warm = run(tree, args, out.with_name(out.name + "-warm"), run_cache)
+                show(f"[{tree}] warm (new OUT, same run cache)", warm, base_warm, units=False)
                 base_warm = base_warm or warm
     finally:
         if not args.keep:
