@@ -26,14 +26,14 @@ R = 5.0  # the benchmark's repeatability radius
 
 def sphere_degrees(k: int) -> np.ndarray:
     """Degree l of the k smallest sphere eigenvalues l(l+1) (multiplicity 2l+1)."""
-    l = np.repeat(np.arange(int(np.sqrt(k)) + 2), 2 * np.arange(int(np.sqrt(k)) + 2) + 1)
-    return l[:k]
+    ell = np.repeat(np.arange(int(np.sqrt(k)) + 2), 2 * np.arange(int(np.sqrt(k)) + 2) + 1)
+    return ell[:k]
 
 
 def sphere_hks(t: np.ndarray, radius: float = 1.0, terms: int = 60) -> np.ndarray:
     """h_t(x, x) of a round sphere: sum_l (2l+1) / (4 pi r^2) exp(-l(l+1) t / r^2)."""
-    l = np.arange(terms)
-    return ((2 * l + 1) * np.exp(-np.outer(np.atleast_1d(t), l * (l + 1)) / radius**2)).sum(axis=1) / (
+    ell = np.arange(terms)
+    return ((2 * ell + 1) * np.exp(-np.outer(np.atleast_1d(t), ell * (ell + 1)) / radius**2)).sum(axis=1) / (
         4 * np.pi * radius**2
     )
 
@@ -56,8 +56,8 @@ def test_sphere_spectra_converge_to_l_l_plus_1(kind):
     errors = []
     for subdivisions in (2, 3, 4):
         values = ShapeContext(icosphere(subdivisions)).eigenpairs(kind, 36).values
-        l = sphere_degrees(36)[1:]
-        errors.append(np.max(np.abs(values[1:] - l * (l + 1)) / (l * (l + 1))))
+        ell = sphere_degrees(36)[1:]
+        errors.append(np.max(np.abs(values[1:] - ell * (ell + 1)) / (ell * (ell + 1))))
     # second-order convergence: halving the edge length divides the error by about 4
     assert errors[1] < errors[0] / 3 and errors[2] < errors[1] / 3
     assert errors[2] < 0.02
@@ -94,8 +94,8 @@ def test_meshlp_with_the_authors_cutoff_matches_the_sphere():
     assert np.abs(hks / sphere_hks(1.0)[0] - 1.0).max() < 0.02
 
 
-def meshlp_sphere_eigenvalue(l: int, t: float, cutoff: float, distance: str) -> float:
-    """The eigenvalue of the continuous MeshLP operator on the unit sphere for degree ``l`` (Funk-Hecke).
+def meshlp_sphere_eigenvalue(ell: int, t: float, cutoff: float, distance: str) -> float:
+    """The eigenvalue of the continuous MeshLP operator on the unit sphere for degree ``ell`` (Funk-Hecke).
 
     ``L_t Y_l = -lambda Y_l`` with ``lambda = 2 pi / (4 pi t^2) int exp(-d(theta)^2 / 4t) (1 - P_l(cos theta))
     sin theta dtheta`` over ``d(theta) <= cutoff * sqrt(4t)``, ``d = theta`` (geodesic) or ``2 sin(theta/2)`` (chord).
@@ -108,7 +108,7 @@ def meshlp_sphere_eigenvalue(l: int, t: float, cutoff: float, distance: str) -> 
 
     def integrand(theta: float) -> float:
         d = theta if distance == "geodesic" else 2 * np.sin(theta / 2)
-        return np.exp(-d * d / (4 * t)) * (1 - eval_legendre(l, np.cos(theta))) * np.sin(theta)
+        return np.exp(-d * d / (4 * t)) * (1 - eval_legendre(ell, np.cos(theta))) * np.sin(theta)
 
     return 2 * np.pi / (4 * np.pi * t * t) * quad(integrand, 0.0, top, limit=200)[0]
 
@@ -125,10 +125,10 @@ def test_meshlp_sphere_spectrum_matches_the_continuous_operator(distance):
     ctx = ShapeContext(mesh)
     values = ctx.eigenpairs("meshlp", 16, 1.0, 3.0, distance).values
     t = ctx.mean_edge_length**2
-    for l, shell in ((1, values[1:4]), (2, values[4:9]), (3, values[9:16])):
-        reference = meshlp_sphere_eigenvalue(l, t, 3.0, distance)
-        assert np.abs(shell / reference - 1.0).max() < 0.006 * l, (l, shell, reference)
-        assert np.abs(shell / (l * (l + 1)) - 1.0).max() < 0.025 * l
+    for ell, shell in ((1, values[1:4]), (2, values[4:9]), (3, values[9:16])):
+        reference = meshlp_sphere_eigenvalue(ell, t, 3.0, distance)
+        assert np.abs(shell / reference - 1.0).max() < 0.006 * ell, (ell, shell, reference)
+        assert np.abs(shell / (ell * (ell + 1)) - 1.0).max() < 0.025 * ell
 
 
 def test_geodesic_meshlp_does_not_couple_surfaces_that_come_close():
@@ -552,8 +552,8 @@ def test_registered_settings():
     assert registry.get("detector", "HK2").defaults()["alpha"] == 0.1
     assert registry.get("descriptor", "SHK1").detector == "HK1"
     assert registry.get("descriptor", "SHK2").detector == "HK2"
-    for name, laplacian in (("DHK1", "cotangent"), ("DHK2", "fem"), ("DHK3", "cotangent")):
+    for name, kind in (("DHK1", "cotangent"), ("DHK2", "fem"), ("DHK3", "cotangent")):
         info = registry.get("descriptor", name)
-        assert info.dense and info.defaults()["laplacian"] == laplacian
+        assert info.dense and info.defaults()["laplacian"] == kind
     si = registry.create("descriptor", "DHK3")
     assert si.taus.size == 385 and si.time_values[0] == 2.0 and si.time_values[-1] == 2.0**25

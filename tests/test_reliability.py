@@ -373,7 +373,6 @@ def test_5_input_and_output_errors_are_one_line_with_exit_2(tmp_path):
     runner = CliRunner()
     for name, (args, text) in cases.items():
         result = runner.invoke(main, args)
-        message = result.stderr if hasattr(result, "stderr") else result.output
         assert result.exit_code == 2, (name, result.output, result.exception)
         assert text in result.output, (name, result.output)
         assert "Traceback" not in result.output and result.output.strip().count("\n") <= 1 or name.startswith(

@@ -34,8 +34,10 @@ def test_package_tables_equal_the_shared_reference():
 
 
 def test_pyproject_ships_the_tables_as_package_data():
-    text = (ROOT / "pyproject.toml").read_text()
-    assert re.search(r'\[tool\.setuptools\.package-data\][^\[]*"shrecbench\.core\.bench"\s*=\s*\[[^\]]*data/\*\.csv', text)
+    import tomllib
+
+    package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    assert "data/*.csv" in package_data["shrecbench.core.bench"]
 
 
 def test_published_table_layout_matches_the_paper():

@@ -4,14 +4,18 @@
 
 Each shape is transformed with the generator's seeds (seed 0), through the class's ``apply``.
 """
-import sys, numpy as np
+import sys
+
+import numpy as np
+
 from shrecbench.core import ShapeContext, default_registry, read_mesh
 from shrecbench.core.bench.default_data import default_null_shapes
 from shrecbench.core.bench.dataset import shape_seed
 meshes = {m.name: m for m in default_null_shapes()}
 meshes["cat0"] = read_mesh("/work/shared/data/tosca/cat0.off", report=False)
 for name in sys.argv[1].split(","):
-    mesh = meshes[name]; ctx = ShapeContext(mesh)
+    mesh = meshes[name]
+    ctx = ShapeContext(mesh)
     for spec in sys.argv[2:]:
         klass, param, value = spec.split(":")
         t = default_registry().create("transformation", klass, {param: float(value)})

@@ -23,11 +23,11 @@ def real_spherical_harmonics(points: np.ndarray, degree_max: int) -> tuple[np.nd
     theta = np.arccos(np.clip(points[:, 2], -1, 1))
     phi = np.arctan2(points[:, 1], points[:, 0])
     values, columns = [], []
-    for l in range(degree_max + 1):
-        for m in range(-l, l + 1):
-            y = sph_harm_y(l, abs(m), theta, phi)
+    for ell in range(degree_max + 1):
+        for m in range(-ell, ell + 1):
+            y = sph_harm_y(ell, abs(m), theta, phi)
             columns.append(y.real if m == 0 else np.sqrt(2) * (y.imag if m < 0 else y.real))
-            values.append(l * (l + 1.0))
+            values.append(ell * (ell + 1.0))
     return np.array(values), np.column_stack(columns)
 
 

@@ -16,8 +16,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from shrecbench.core.errors import DatasetError, ParameterError
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.plugin.protocols import MethodOutput

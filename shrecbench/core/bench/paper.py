@@ -16,7 +16,7 @@ DHK1-DHK3 dense.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 
 import pandas as pd
@@ -89,12 +89,12 @@ def _read(file: str) -> pd.DataFrame:
         return pd.read_csv(handle)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _published() -> pd.DataFrame:
     return _read(TABLES_FILE)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _winners() -> pd.DataFrame:
     return _read(WINNERS_FILE)
 

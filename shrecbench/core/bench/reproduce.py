@@ -179,7 +179,7 @@ def reproduce(
     from shrecbench.core.bench.runner import evaluate
 
     started = time.perf_counter()
-    started_at = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    started_at = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     chosen = paper.select(list(settings) if settings else None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

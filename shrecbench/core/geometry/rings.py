@@ -47,7 +47,7 @@ def k_rings(adjacency: sp.spmatrix, k: int) -> KRings:
     reached = sp.identity(n, dtype=np.int8, format="csr")
     levels = [reached.tocoo()]
     frontier = reached
-    for hop in range(1, k + 1):
+    for _ in range(k):
         grown = (frontier @ step).astype(bool).astype(np.int8)
         new = (grown - grown.multiply(reached)).tocsr()
         new.eliminate_zeros()
