@@ -110,3 +110,47 @@ def test_zero_mass_vertices_do_not_break_the_spectrum():
     spectrum = ctx.eigenpairs("cotangent", 4)
     assert spectrum.values[0] == pytest.approx(0.0, abs=1e-8)
     assert np.all(spectrum.vectors[-1] == 0)
+
+
+# -- the one edge enumeration (basic.face_edges / edge_face_counts / unique_edges) --------------------
+
+def test_edges_of_a_closed_sphere_match_euler_and_trimesh():
+    import trimesh
+
+    for subdivisions in (0, 2):
+        mesh = icosphere(subdivisions)
+        m = mesh.faces.shape[0]
+        sides = basic.face_edges(mesh.faces)
+        assert sides.shape == (3 * m, 2) and (sides[:, 0] <= sides[:, 1]).all()
+        edges, counts = basic.edge_face_counts(mesh.faces)
+        assert edges.shape[0] == 3 * m // 2 and (counts == 2).all()  # closed: every edge on two faces
+        assert mesh.n_vertices - edges.shape[0] + m == 2  # Euler characteristic of a sphere
+        reference = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).edges_unique
+        expected = np.unique(np.sort(reference, axis=1), axis=0)
+        np.testing.assert_array_equal(basic.unique_edges(mesh.faces), expected)
+        np.testing.assert_array_equal(edges, expected)
+
+
+def test_face_edges_rows_are_the_sides_01_then_12_then_20():
+    faces = np.array([[0, 1, 2], [3, 2, 1]])
+    # face 0: (0, 1), (1, 2), (2, 0); face 1: (3, 2), (2, 1), (1, 3); rows sorted, sides 01 first
+    np.testing.assert_array_equal(basic.face_edges(faces), [[0, 1], [2, 3], [1, 2], [1, 2], [0, 2], [1, 3]])
+
+
+def test_edge_counts_of_a_plane_a_fin_and_a_degenerate_face():
+    n = 5
+    plane = grid_plane(n)
+    edges, counts = basic.edge_face_counts(plane.faces)
+    assert edges.shape[0] == 2 * n * (n - 1) + (n - 1) ** 2  # the grid's rows and columns, a diagonal per cell
+    assert (counts == 1).sum() == 4 * (n - 1) and set(counts.tolist()) == {1, 2}
+    # three triangles on the edge (0, 1): one non-manifold edge with three faces
+    fin = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4]])
+    edges, counts = basic.edge_face_counts(fin)
+    np.testing.assert_array_equal(edges[counts == 3], [[0, 1]])
+    assert (counts[~np.all(edges == [0, 1], axis=1)] == 1).all()
+    # a face joining a vertex to itself: the side (2, 2) is counted, unique_edges leaves it out
+    degenerate = np.array([[0, 1, 2], [2, 2, 3]])
+    assert [2, 2] in basic.edge_face_counts(degenerate)[0].tolist()
+    np.testing.assert_array_equal(basic.unique_edges(degenerate), [[0, 1], [0, 2], [1, 2], [2, 3]])
+    empty = basic.edge_face_counts(np.zeros((0, 3), dtype=np.int64))
+    assert empty[0].shape == (0, 2) and empty[1].shape == (0,)

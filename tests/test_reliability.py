@@ -23,8 +23,8 @@ import pytest
 from click.testing import CliRunner
 
 from shrecbench.cli import main
-from shrecbench.core import Correspondence, Mesh, read_mesh, write_mesh
-from shrecbench.core.bench.dataset import Dataset, DatasetWriter
+from shrecbench.core import Mesh, read_mesh, write_mesh
+from shrecbench.core.bench.dataset import Dataset
 from shrecbench.core.errors import ShrecbenchError
 from shrecbench.core.bench.report.tables import winners_table
 from shrecbench.core.bench.runner import evaluate
@@ -115,24 +115,6 @@ def bad(tmp_path, monkeypatch):
     sys.modules.pop("sbbadplug", None)
 
 
-def sphere_dataset(root: Path, classes=("isometry", "scale", "noise"), strengths=(1, 2)) -> Path:
-    """A sphere and rotated/scaled/noisy copies with the identity ground truth (shape ids ball.<class>.<s>)."""
-    writer = DatasetWriter(root, seed=0, generator={"name": "tests"})
-    sphere = icosphere(3, radius=20.0)
-    writer.add_null(Mesh(sphere.vertices, sphere.faces, name="ball"))
-    rng = np.random.default_rng(0)
-    for klass in classes:
-        for s in strengths:
-            v, info = sphere.vertices.copy(), {}
-            if klass == "scale":
-                v, info = v * (0.5 + 0.5 * s), {"scale": 0.5 + 0.5 * s}
-            elif klass == "noise":
-                v = v + rng.normal(scale=0.1 * s, size=v.shape)
-            writer.add_shape("ball", klass, s, sphere.with_vertices(v), Correspondence.identity(sphere.n_vertices),
-                             s, {"name": klass}, {}, info)
-    return root
-
-
 def units(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.drop_duplicates(["shape", "setting"]).set_index(["shape", "setting"])
 
@@ -176,7 +158,7 @@ def alive(pids: set[int]) -> set[int]:
 # -- 1: outputs are validated by the runner with the testing kit's checks ------------------------------
 
 @pytest.mark.parametrize("name, word", [("nonfinite", "NaN"), ("nonfinite-inf", "infinite")])
-def test_1_nonfinite_descriptors_are_failures_naming_plugin_shape_and_problem(tmp_path, bad, name, word):
+def test_1_nonfinite_descriptors_are_failures_naming_plugin_shape_and_problem(tmp_path, bad, name, word, sphere_dataset):
     from shrecbench.core.bench.jobs import build_registry
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
@@ -206,7 +188,7 @@ def test_1_the_distance_refuses_nonfinite_values_instead_of_scoring_zero():
 # -- 2: a crash or a hang is one unit's failure; the run goes on ---------------------------------------
 
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_2_a_segfaulting_plugin_fails_its_units_only_and_resume_skips_them(tmp_path, bad, jobs):
+def test_2_a_segfaulting_plugin_fails_its_units_only_and_resume_skips_them(tmp_path, bad, jobs, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     out = tmp_path / "out"
     frame = evaluate(["crash", "random:count=10"], data=data, out=out, plugins=["sbbadplug"], jobs=jobs, progress=False)
@@ -223,7 +205,7 @@ def test_2_a_segfaulting_plugin_fails_its_units_only_and_resume_skips_them(tmp_p
     pd.testing.assert_frame_equal(units(again)[["status", "error"]], table[["status", "error"]])
 
 
-def test_2_a_crash_on_the_null_shape_fails_that_method_everywhere_and_the_run_goes_on(tmp_path, bad):
+def test_2_a_crash_on_the_null_shape_fails_that_method_everywhere_and_the_run_goes_on(tmp_path, bad, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
     frame = evaluate(["crash:on=ball", "hog", "random:count=10"], data=data, out=tmp_path / "out",
                      plugins=["sbbadplug"], progress=False)
@@ -236,7 +218,7 @@ def test_2_a_crash_on_the_null_shape_fails_that_method_everywhere_and_the_run_go
     assert (table.xs("random:count=10", level="setting")["status"] == "ok").all()
 
 
-def test_2_cli_exit_status_counts_failed_units(tmp_path, bad):
+def test_2_cli_exit_status_counts_failed_units(tmp_path, bad, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
     done = cli("evaluate", "-d", "crash,random:count=10", "--data", str(data), "-o", str(tmp_path / "out"),
                "--plugin", "sbbadplug", "--no-progress")
@@ -246,7 +228,7 @@ def test_2_cli_exit_status_counts_failed_units(tmp_path, bad):
     assert ok.returncode == 0, ok.stderr
 
 
-def test_2_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, bad):
+def test_2_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, bad, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
     start = time.monotonic()
     frame = evaluate(["hang", "random:count=10"], data=data, out=tmp_path / "out", plugins=["sbbadplug"],
@@ -259,7 +241,7 @@ def test_2_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, bad):
     assert (table.xs("random:count=10", level="setting")["status"] == "ok").all()
 
 
-def test_2_retry_failed_recomputes_the_failed_units(tmp_path, bad):
+def test_2_retry_failed_recomputes_the_failed_units(tmp_path, bad, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     out = tmp_path / "out"
     evaluate(["crash"], data=data, out=out, plugins=["sbbadplug"], progress=False)
@@ -273,7 +255,7 @@ def test_2_retry_failed_recomputes_the_failed_units(tmp_path, bad):
 # -- 3: workers never outlive the command --------------------------------------------------------------
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
-def test_3_killing_the_parent_leaves_no_process_behind(tmp_path, bad, sig):
+def test_3_killing_the_parent_leaves_no_process_behind(tmp_path, bad, sig, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     log = (tmp_path / "stderr.txt").open("wb")
@@ -302,7 +284,7 @@ def test_3_killing_the_parent_leaves_no_process_behind(tmp_path, bad, sig):
 
 # -- 4: the table keeps earlier runs; --out is locked ------------------------------------------------
 
-def test_4_resume_with_another_method_set_keeps_every_finished_unit_in_the_table(tmp_path):
+def test_4_resume_with_another_method_set_keeps_every_finished_unit_in_the_table(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     out = tmp_path / "out"
     first = evaluate(["random:count=10"], data=data, out=out, progress=False)
@@ -313,7 +295,7 @@ def test_4_resume_with_another_method_set_keeps_every_finished_unit_in_the_table
     pd.testing.assert_frame_equal(kept, first.drop(columns=["seconds"]).reset_index(drop=True), check_dtype=False)
 
 
-def test_4_a_second_run_into_a_locked_out_names_the_holder(tmp_path, bad):
+def test_4_a_second_run_into_a_locked_out_names_the_holder(tmp_path, bad, sphere_dataset):
     from shrecbench.core.bench.store import StoreLocked
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
@@ -342,7 +324,7 @@ def test_4_a_second_run_into_a_locked_out_names_the_holder(tmp_path, bad):
 
 # -- 5: one line and exit 2 for every input and output error ------------------------------------------
 
-def test_5_input_and_output_errors_are_one_line_with_exit_2(tmp_path):
+def test_5_input_and_output_errors_are_one_line_with_exit_2(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     bad_dir = tmp_path / "meshes"
     bad_dir.mkdir()
@@ -407,7 +389,7 @@ def test_6_an_altered_or_truncated_shape_is_regenerated_with_its_manifest_hash(t
     assert report.generated == [truncated.id]
 
 
-def test_6_an_altered_null_shape_is_an_error_naming_it(tmp_path):
+def test_6_an_altered_null_shape_is_an_error_naming_it(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     path = data / "null" / "ball.off"
     mesh = read_mesh(path, report=False)
@@ -416,7 +398,7 @@ def test_6_an_altered_null_shape_is_an_error_naming_it(tmp_path):
         Dataset.open(data).load_null("ball")
 
 
-def test_6_corrupt_stored_units_and_null_outputs_are_misses(tmp_path):
+def test_6_corrupt_stored_units_and_null_outputs_are_misses(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1, 2))
     out = tmp_path / "out"
     whole = evaluate(["random:count=10"], data=data, out=out, progress=False)
@@ -431,7 +413,7 @@ def test_6_corrupt_stored_units_and_null_outputs_are_misses(tmp_path):
 
 # -- 7: rankings compare methods on the same shapes ----------------------------------------------------
 
-def test_7_a_method_that_failed_on_most_shapes_never_wins_on_shapes_it_did_not_finish(tmp_path, bad):
+def test_7_a_method_that_failed_on_most_shapes_never_wins_on_shapes_it_did_not_finish(tmp_path, bad, sphere_dataset):
     from shrecbench.core.bench.report.tables import INCOMPLETE
 
     data = sphere_dataset(tmp_path / "data")
@@ -446,7 +428,7 @@ def test_7_a_method_that_failed_on_most_shapes_never_wins_on_shapes_it_did_not_f
     assert winners.loc["Scale", "1"] == "" and winners.loc["Noise", "1"] == ""  # flaky finished none of them
 
 
-def test_7_a_run_in_which_every_unit_failed_exits_1(tmp_path, bad):
+def test_7_a_run_in_which_every_unit_failed_exits_1(tmp_path, bad, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     done = cli("evaluate", "-d", "flaky:ok=zz", "--data", str(data), "-o", str(tmp_path / "out"),
                "--plugin", "sbbadplug", "--no-progress")
@@ -484,7 +466,7 @@ def test_8_inspect_counts_flipped_faces_and_nonmanifold_vertices():
     assert report.nonmanifold_vertices == 1 and report.boundary_edges == 6
 
 
-def test_8_unknown_classes_are_errors_with_suggestions_and_commas_work(tmp_path):
+def test_8_unknown_classes_are_errors_with_suggestions_and_commas_work(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     runner = CliRunner()
     result = runner.invoke(main, ["evaluate", "-d", "random", "--data", str(data), "-o", str(tmp_path / "o"),
@@ -502,7 +484,7 @@ def test_8_unknown_classes_are_errors_with_suggestions_and_commas_work(tmp_path)
     assert result.exit_code == 2
 
 
-def test_8_files_are_written_with_the_umask(tmp_path):
+def test_8_files_are_written_with_the_umask(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     old = os.umask(0o022)
     try:

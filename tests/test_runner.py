@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -9,7 +10,6 @@ import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -82,32 +82,18 @@ def plugin(tmp_path, monkeypatch):
     sys.modules.pop("sbtestplug", None)
 
 
-def sphere_dataset(root: Path, classes=("isometry", "scale", "noise"), strengths=(1, 2)) -> Path:
-    """A sphere of radius 20 and transformed copies with the identity ground truth."""
-    writer = DatasetWriter(root, seed=0, generator={"name": "tests"})
-    sphere = icosphere(3, radius=20.0)
-    writer.add_null(Mesh(sphere.vertices, sphere.faces, name="ball"))
-    rng = np.random.default_rng(0)
-    for klass in classes:
-        for s in strengths:
-            v, info = sphere.vertices.copy(), {}
-            if klass == "isometry":
-                a = np.radians(10 * s)
-                v = v @ np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]).T
-            elif klass == "scale":
-                v, info = v * SCALES[s - 1], {"scale": SCALES[s - 1]}
-            elif klass == "noise":
-                v = v + rng.normal(scale=0.1 * s, size=v.shape)
-            writer.add_shape("ball", klass, s, sphere.with_vertices(v), Correspondence.identity(sphere.n_vertices),
-                             s, {"name": klass}, {}, info)
-    return root
+@pytest.fixture
+def sphere_dataset(sphere_dataset):
+    """The shared sphere data set (conftest) with this module's classes: isometry turns the sphere by
+    10 degrees per strength, scale uses the scale transformation's factors :data:`SCALES`."""
+    return functools.partial(sphere_dataset, degrees=10.0, scales=SCALES)
 
 
 def without_timing(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.drop(columns=NO_TIMING).reset_index(drop=True)
 
 
-def test_sparse_and_dense_descriptors_through_the_pipeline_have_closed_forms(tmp_path, plugin):
+def test_sparse_and_dense_descriptors_through_the_pipeline_have_closed_forms(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("isometry", "scale"))
     frame = evaluate(["every"], ["coords", "dense-coords"], data=data, out=tmp_path / "out", plugins=["sbtestplug"],
                      progress=False)
@@ -126,7 +112,7 @@ def test_sparse_and_dense_descriptors_through_the_pipeline_have_closed_forms(tmp
     assert row["n_points"] == len(range(0, n, 7))
 
 
-def test_a_plugin_exception_becomes_a_failure_row_and_the_run_goes_on(tmp_path, plugin):
+def test_a_plugin_exception_becomes_a_failure_row_and_the_run_goes_on(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     frame = evaluate(["every:fail_on=noise.2", "random:count=20"], data=data, out=tmp_path / "out",
                      plugins=["sbtestplug"], progress=False)
@@ -140,7 +126,7 @@ def test_a_plugin_exception_becomes_a_failure_row_and_the_run_goes_on(tmp_path, 
     assert np.isfinite(table.loc["Noise", "1"]) and table.loc["Noise", "\u22642"] == table.loc["Noise", "1"]
 
 
-def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch):
+def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch, sphere_dataset):
     import sbtestplug
 
     from shrecbench.core.geometry import context
@@ -165,7 +151,7 @@ def test_null_shape_work_is_done_once_per_null(tmp_path, plugin, monkeypatch):
 
 
 @pytest.mark.slow
-def test_a_killed_run_resumes_to_the_same_table(tmp_path, plugin):
+def test_a_killed_run_resumes_to_the_same_table(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("isometry", "noise"), strengths=(1, 2, 3, 4))
     command = [sys.executable, "-m", "shrecbench", "evaluate", "-d", "every:delay=0.4", "-d", "random:count=20",
                "--data", str(data), "--plugin", "sbtestplug", "--no-progress"]
@@ -198,7 +184,7 @@ def test_a_killed_run_resumes_to_the_same_table(tmp_path, plugin):
     assert len(table) == len(whole)
 
 
-def test_resume_is_required_to_reuse_a_results_directory(tmp_path):
+def test_resume_is_required_to_reuse_a_results_directory(tmp_path, sphere_dataset):
     from shrecbench.core.errors import ShrecbenchError
 
     data = sphere_dataset(tmp_path / "data", classes=("isometry",), strengths=(1,))
@@ -208,7 +194,7 @@ def test_resume_is_required_to_reuse_a_results_directory(tmp_path):
 
 
 @pytest.mark.slow
-def test_parallel_jobs_give_the_same_results_as_one(tmp_path):
+def test_parallel_jobs_give_the_same_results_as_one(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     settings = ["random:count=30", "fps:count=15", "random:count=30,weighting=vertex"]
     one = evaluate(settings, data=data, out=tmp_path / "one", jobs=1, progress=False, results_format="parquet")
@@ -272,7 +258,7 @@ def test_random_points_score_what_their_density_predicts_and_far_below_fps(tmp_p
     assert rep[fps] > 4 * max(rep[few], expected_few)
 
 
-def test_without_data_the_embedded_data_set_is_used(tmp_path, monkeypatch):
+def test_without_data_the_embedded_data_set_is_used(tmp_path, monkeypatch, sphere_dataset):
     from shrecbench.core.bench import default_data
 
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))

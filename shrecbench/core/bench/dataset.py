@@ -30,6 +30,7 @@ import numpy as np
 from shrecbench.core.errors import DatasetError, MeshError
 from shrecbench.core.geometry.files import atomic_write_bytes
 from shrecbench.core.geometry.io import read_mesh, write_mesh
+from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.plugin.protocols import Correspondence
 
@@ -316,8 +317,8 @@ def write_shape_files(
     rel_corr = f"shapes/{null}/{klass}.{strength}.corr.npz"
     write_mesh(mesh, root / rel)
     atomic_write_bytes(root / rel_corr, _npz_bytes(to_null=correspondence.to_null, from_null=correspondence.from_null))
-    return ShapeEntry(shape_id, null, klass, strength, rel, rel_corr, int(seed), dict(plugin), _jsonable(params),
-                      _jsonable(info), mesh.n_vertices, mesh.content_hash)
+    return ShapeEntry(shape_id, null, klass, strength, rel, rel_corr, int(seed), dict(plugin), jsonable(params),
+                      jsonable(info), mesh.n_vertices, mesh.content_hash)
 
 
 def file_matches(path: str | os.PathLike[str], content_hash: str) -> bool:
@@ -342,20 +343,6 @@ def _npz_bytes(**arrays: np.ndarray) -> bytes:
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             archive.writestr(info, member.getvalue())
     return buffer.getvalue()
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, float) and not np.isfinite(value):
-        return str(value)
-    return value
 
 
 def _verified_read(path: Path, name: str, expected_hash: str | None) -> tuple[Mesh | None, str]:

@@ -35,6 +35,7 @@ import numpy as np
 
 from shrecbench.core.bench.dataset import CLASSES, MANIFEST, STRENGTHS
 from shrecbench.core.errors import DatasetError
+from shrecbench.core.geometry.basic import edge_face_counts
 from shrecbench.core.geometry.io import read_mesh, write_mesh
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.geometry.validate import inspect_mesh
@@ -96,8 +97,7 @@ def normalize(mesh: Mesh, diagonal: float = DIAGONAL) -> Mesh:
 
 def boundary_edge_count(faces: np.ndarray) -> int:
     """How many edges belong to a single face (0 for a closed surface)."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    return int((np.unique(edges, axis=0, return_counts=True)[1] == 1).sum())
+    return int((edge_face_counts(faces)[1] == 1).sum())
 
 
 def check_usable(mesh: Mesh) -> None:
@@ -164,14 +164,14 @@ def _is_complete(dataset: Path) -> bool:
         return False
     if len(shapes) != len(SAMPLES) * len(CLASSES) * len(STRENGTHS):
         return False
-    from shrecbench.core.bench.dataset import _jsonable
+    from shrecbench.core.geometry.jsonsafe import jsonable
     from shrecbench.core.plugin.registry import default_registry
 
     registry = default_registry()
     current = {}
     for klass in CLASSES:
         info = registry.get("transformation", klass)
-        current[klass] = (info.version, _jsonable(info.resolve({})))
+        current[klass] = (info.version, jsonable(info.resolve({})))
     return all((s["plugin"].get("version"), s["params"]) == current.get(s["class"]) for s in shapes)
 
 

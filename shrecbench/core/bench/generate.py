@@ -33,9 +33,11 @@ from typing import Any
 import numpy as np
 
 from shrecbench.core.geometry.context import ShapeContext
-from shrecbench.core.bench.dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, file_matches, _jsonable, shape_seed, write_shape_files
+from shrecbench.core.bench.dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, file_matches, shape_seed, write_shape_files
 from shrecbench.core.errors import DatasetError, ShrecbenchError
+from shrecbench.core.geometry.basic import face_edges
 from shrecbench.core.geometry.io import is_mesh_file, read_mesh
+from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.geometry.mesh import Mesh
 
 log = logging.getLogger(__name__)
@@ -152,8 +154,8 @@ def repair_null_shape(mesh: Mesh) -> tuple[Mesh, dict[str, int]]:
         n = mesh.n_vertices
         bad_keys = bad[:, 0] * n + bad[:, 1]
         kept = faces[keep]
-        sides = np.sort(np.stack([kept[:, [0, 1]], kept[:, [1, 2]], kept[:, [2, 0]]], axis=1), axis=2)
-        on_bad = np.isin(sides[:, :, 0] * n + sides[:, :, 1], bad_keys).any(axis=1)
+        sides = face_edges(kept)  # side k of face f at row k * len(kept) + f
+        on_bad = np.isin(sides[:, 0] * n + sides[:, 1], bad_keys).reshape(3, -1).any(axis=0)
         index = np.flatnonzero(keep)
         keep[index[on_bad]] = False
         dropped = int(on_bad.sum())
@@ -192,7 +194,7 @@ def _resolve_plugins(classes: Sequence[str], params: Mapping[str, Mapping[str, A
 def _is_complete(writer: DatasetWriter, entry: ShapeEntry | None, seed: int, plugin: _Plugin) -> bool:
     if entry is None or entry.seed != seed:
         return False
-    if entry.plugin.get("version") != plugin.meta["version"] or entry.params != _jsonable(plugin.params):
+    if entry.plugin.get("version") != plugin.meta["version"] or entry.params != jsonable(plugin.params):
         return False
     return (writer.root / entry.correspondence).exists() and file_matches(writer.root / entry.file, entry.hash)
 

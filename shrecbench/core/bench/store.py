@@ -22,7 +22,6 @@ import io
 import json
 import logging
 import os
-import re
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -31,7 +30,9 @@ import numpy as np
 import pandas as pd
 
 from shrecbench.core.errors import ShrecbenchError
+from shrecbench.core.geometry import files
 from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.plugin.protocols import MethodOutput
 
 log = logging.getLogger(__name__)
@@ -58,17 +59,13 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}"
 
 
+NAME_LENGTH = 60
+"""The longest shape id or setting label kept in a results file's name."""
+
+
 def slug(text: str) -> str:
-    """A file-name-safe form of a shape id or setting label."""
-    return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", text)[:60]
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
+    """A file-name-safe form of a shape id or setting label (:func:`~shrecbench.core.geometry.files.slug`)."""
+    return files.slug(text, NAME_LENGTH)
 
 
 class ResultsStore:
@@ -87,7 +84,7 @@ class ResultsStore:
         return self.root / "run.json"
 
     def write_run(self, description: dict[str, Any]) -> None:
-        text = json.dumps(description, indent=1, sort_keys=True, default=_json_default) + "\n"
+        text = json.dumps(jsonable(description, nonfinite_as_text=False), indent=1, sort_keys=True, default=str) + "\n"
         atomic_write_bytes(self.run_path, text.encode())
 
     def read_run(self) -> dict[str, Any] | None:
@@ -106,7 +103,8 @@ class ResultsStore:
 
     def write_unit(self, record: dict[str, Any]) -> Path:
         path = self.unit_path(record["shape"], record["setting"], record["key"])
-        atomic_write_bytes(path, (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode())
+        text = json.dumps(jsonable(record, nonfinite_as_text=False), sort_keys=True, default=str) + "\n"
+        atomic_write_bytes(path, text.encode())
         return path
 
     def read_unit(self, shape: str, setting: str, key: str) -> dict[str, Any] | None:

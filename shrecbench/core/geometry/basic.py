@@ -27,15 +27,30 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
+def face_edges(faces: np.ndarray) -> np.ndarray:
+    """The three sides of every face as undirected edges ``(3m, 2)``, each row ``(i, j)`` with ``i <= j``:
+    the sides 01 of all faces, then the sides 12, then the sides 20 (side ``k`` of face ``f`` is row ``k m + f``)."""
+    tails = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
+    heads = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
+    return np.column_stack([np.minimum(tails, heads), np.maximum(tails, heads)])
+
+
+def edge_face_counts(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct undirected edges ``(e, 2)`` of the faces (rows ``i <= j``, sorted) and how many face
+    sides each one is: 1 on a boundary, 2 inside a manifold surface, more on a non-manifold edge."""
+    edges = face_edges(np.asarray(faces, dtype=np.int64))
+    if edges.shape[0] == 0:
+        return edges, np.zeros(0, dtype=np.int64)
+    n = int(edges.max()) + 1
+    keys, counts = np.unique(edges[:, 0] * n + edges[:, 1], return_counts=True)
+    return np.column_stack([keys // n, keys % n]), counts
+
+
 def unique_edges(faces: np.ndarray) -> np.ndarray:
-    """Undirected edges ``(e, 2)`` with ``i < j``, sorted."""
-    first = faces.ravel()
-    second = faces[:, [1, 2, 0]].ravel()
-    low, high = np.minimum(first, second), np.maximum(first, second)
-    keep = low != high
-    n = int(faces.max()) + 1
-    keys = np.unique(low[keep] * n + high[keep])
-    return np.column_stack([keys // n, keys % n])
+    """Undirected edges ``(e, 2)`` with ``i < j``, sorted (the sides of degenerate faces that join a
+    vertex to itself are left out)."""
+    edges = edge_face_counts(faces)[0]
+    return edges[edges[:, 0] != edges[:, 1]]
 
 
 def edge_lengths(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from shrecbench.core.geometry.diskcache import DiskCache
+from shrecbench.core.geometry import files
 from shrecbench.core.geometry import basic, geodesic, laplacian, rings, spectrum
 from shrecbench.core.geometry.mesh import Mesh
 
@@ -85,7 +86,7 @@ class Key:
             else:
                 text = repr(value)
             parts.append(f"{f.name}={text}")
-        return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "-".join(parts))
+        return files.slug("-".join(parts))
 
     def pack(self, value: Any) -> dict[str, np.ndarray]:
         raise NotImplementedError

@@ -1,10 +1,22 @@
-"""File-system helpers shared by every layer: atomic writes with the umask's file mode."""
+"""File-system helpers shared by every layer: atomic writes with the umask's file mode, file-name-safe names."""
 
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from pathlib import Path
+
+
+UNSAFE = re.compile(r"[^A-Za-z0-9_.=+-]+")
+"""A run of characters that :func:`slug` replaces: anything but letters, digits and ``_.=+-``."""
+
+
+def slug(text: str, max_length: int | None = None) -> str:
+    """``text`` as a file-name-safe name: each run of other characters becomes one ``_``; at most
+    ``max_length`` characters when given. The one rule for disk-cache entries and results files."""
+    safe = UNSAFE.sub("_", text)
+    return safe if max_length is None else safe[:max_length]
 
 
 def current_umask() -> int:

@@ -13,7 +13,7 @@ from scipy.spatial import cKDTree
 
 from shrecbench.core.errors import MeshError
 from shrecbench.core.geometry.validate import nonmanifold_edges
-from shrecbench.core.geometry.basic import face_areas
+from shrecbench.core.geometry.basic import face_areas, face_edges
 
 
 def _corner_cotangents(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -75,7 +75,7 @@ distance on the mesh, or straight-line distance in space."""
 
 def meshlp_time(vertices: np.ndarray, faces: np.ndarray, factor: float = 1.0) -> float:
     """The MeshLP kernel width ``t = factor * h^2``, ``h`` the mean edge length (its authors' choice of scale)."""
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    e = face_edges(faces)  # every side of every face (an interior edge counts twice)
     h = float(np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1).mean())
     return factor * h * h
 

@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from shrecbench.core.errors import MeshError
+from shrecbench.core.geometry.basic import edge_face_counts
 
 log = logging.getLogger(__name__)
 
@@ -73,11 +74,8 @@ def check_arrays(vertices: object, faces: object, source: str | None) -> tuple[n
 
 def nonmanifold_edges(faces: np.ndarray) -> np.ndarray:
     """Undirected edges ``(k, 2)`` shared by more than two faces."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    n = int(faces.max()) + 1
-    keys, counts = np.unique(edges[:, 0] * n + edges[:, 1], return_counts=True)
-    shared = keys[counts > 2]
-    return np.column_stack([shared // n, shared % n])
+    edges, counts = edge_face_counts(faces)
+    return edges[counts > 2]
 
 
 @dataclass

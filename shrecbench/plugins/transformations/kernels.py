@@ -13,6 +13,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from shrecbench.core.geometry.basic import edge_face_counts, face_edges
+
 
 @dataclass(frozen=True)
 class Reindexed:
@@ -119,13 +121,8 @@ def face_components(n_vertices: int, faces: np.ndarray) -> np.ndarray:
 
 def boundary_edges(faces: np.ndarray) -> np.ndarray:
     """Undirected edges ``(k, 2)`` used by exactly one face."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    if edges.shape[0] == 0:
-        return edges
-    n = int(edges.max()) + 1
-    keys, counts = np.unique(edges[:, 0] * n + edges[:, 1], return_counts=True)
-    once = keys[counts == 1]
-    return np.column_stack([once // n, once % n])
+    edges, counts = edge_face_counts(faces)
+    return edges[counts == 1]
 
 
 def boundary_loops(n_vertices: int, faces: np.ndarray) -> int:
@@ -338,7 +335,7 @@ class SublevelSets:
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, values: np.ndarray):
         self.vertices = vertices
         face_value = np.asarray(values, dtype=np.float64)[faces].max(axis=1)
-        half = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+        half = face_edges(faces)
         value = np.tile(face_value, 3)
         n = vertices.shape[0]
         keys = half[:, 0] * n + half[:, 1]
