@@ -61,8 +61,6 @@ GRID: dict[str, tuple[str, float, tuple[float, ...], str]] = {
     "noise": ("sigma", 0.0859, (0.06, 0.12, 0.24, 0.48), "noise"),
     "shotnoise": ("fraction", 0.002, (0.002, 0.005, 0.0125, 0.03), "shot noise"),
 }
-GRID_ORDER = (0, 3, 1, 2)
-"""Grid points in the order they are computed: the ends first, so an interrupted run still brackets."""
 
 
 def environment() -> dict[str, str]:
@@ -272,7 +270,8 @@ def main() -> None:
     run.add_argument("--null", action="append", default=None, help="null shapes (default: cat0)")
     run.add_argument("--strengths", default="1,3,5")
     run.add_argument("--classes", default="", help="comma-separated (default: all seven)")
-    run.add_argument("--grid", default="0,3,1,2", help="grid points (indices) to compute, in this order")
+    run.add_argument("--grid", default="0,3,1,2",
+                     help="grid points (indices) to compute, in this order (the ends first: an interrupted run still brackets)")
     run.add_argument("--refresh", action="store_true",
                      help="evaluate again what raw.csv holds (the store resumes: only changed methods recompute)")
     run.add_argument("--work", default="/tmp/calib/work", help="generated data sets and the results store")

@@ -231,9 +231,6 @@ class DatasetWriter:
                 self.manifest["nulls"] = old.get("nulls", [])
                 self.manifest["shapes"] = old.get("shapes", [])
 
-    def has_shape(self, shape_id: str) -> bool:
-        return any(s["id"] == shape_id for s in self.manifest["shapes"])
-
     def shape_entry(self, shape_id: str) -> ShapeEntry | None:
         """The manifest entry of ``shape_id``, if it has one."""
         for s in self.manifest["shapes"]:

@@ -98,9 +98,6 @@ class ResultsStore:
     def unit_path(self, shape: str, setting: str, key: str) -> Path:
         return self.root / "units" / slug(shape) / f"{slug(setting)}-{key[:20]}.json"
 
-    def has_unit(self, shape: str, setting: str, key: str) -> bool:
-        return self.read_unit(shape, setting, key) is not None
-
     def write_unit(self, record: dict[str, Any]) -> Path:
         path = self.unit_path(record["shape"], record["setting"], record["key"])
         text = json.dumps(jsonable(record, nonfinite_as_text=False), sort_keys=True, default=str) + "\n"
@@ -134,9 +131,6 @@ class ResultsStore:
 
     def null_path(self, null: str, setting: str, key: str) -> Path:
         return self.root / "null" / slug(null) / f"{slug(setting)}-{key[:20]}.npz"
-
-    def has_null(self, null: str, setting: str, key: str) -> bool:
-        return self.load_null(null, setting, key) is not None
 
     def write_null(self, null: str, setting: str, key: str, output: MethodOutput | None, error: str = "") -> None:
         """Store a method's output on a null shape, or the error it raised there."""

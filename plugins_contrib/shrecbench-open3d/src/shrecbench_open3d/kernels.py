@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 
-FPFH_BINS = 33
-"""Three 11-bin histograms (alpha, phi, theta), concatenated."""
-
 
 def _point_cloud(vertices: np.ndarray, normals: np.ndarray | None = None):  # type: ignore[no-untyped-def]
     import open3d as o3d
@@ -54,7 +51,8 @@ def iss_keypoints(vertices: np.ndarray, salient_radius: float, non_max_radius: f
 
 def fpfh(vertices: np.ndarray, normals: np.ndarray, radius: float, max_neighbors: int | None = None,
          rows: np.ndarray | None = None) -> np.ndarray:
-    """FPFH ``(k, 33)`` (Rusu 2009, open3d) at ``rows`` (all vertices when None) from the given normals.
+    """FPFH ``(k, 33)`` (Rusu 2009, open3d) at ``rows`` (all vertices when None) from the given normals:
+    three 11-bin histograms (alpha, phi, theta), concatenated.
 
     Neighbourhoods are all points within ``radius`` (Rusu's radius search); ``max_neighbors`` caps
     them at the nearest ones (open3d's hybrid search) when set. The histograms are always computed
