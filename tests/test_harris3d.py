@@ -12,7 +12,8 @@ from scipy.sparse.csgraph import shortest_path
 from scipy.spatial.transform import Rotation
 
 from shrecbench.core import Mesh, ShapeContext, default_registry, read_mesh
-from shrecbench.plugins.harris3d import LocalQuadrics, kernels
+from shrecbench.plugins.harris3d import kernels
+from shrecbench.plugins.harris3d.keys import LocalQuadrics
 from shrecbench.testing import check_plugin, grid_plane, icosphere
 
 SETTINGS = ("harris3d", "H1", "H2", "H3")

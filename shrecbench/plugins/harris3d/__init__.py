@@ -1,164 +1,20 @@
 """3D Harris interest points (Sipiran & Bustos 2010): the ``harris3d`` method and its SHREC'10
 settings H1, H2 and H3.
 
-The numerical work is in :mod:`.kernels`; this module wires it to the shape context. Two keys
-share the expensive parts between settings on one shape: :class:`LocalQuadrics` (neighbourhoods,
-PCA frames and quadric fits) and :class:`HarrisResponse` (the response of every vertex), so H2 and
-H3, which differ only in their selection, compute the response once. See ``docs/methods/harris3d.md``.
+This module registers them. The numerical work is in :mod:`.kernels` (and :mod:`.compiled`), the
+detector in :mod:`.detector`. Two keys (:mod:`.keys`) share the expensive parts between settings on
+one shape: :class:`~.keys.LocalQuadrics` (neighbourhoods, PCA frames and quadric fits) and
+:class:`~.keys.HarrisResponse` (the response of every vertex), so H2 and H3, which differ only in
+their selection, compute the response once. See ``docs/methods/harris3d.md``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from shrecbench.core import hookimpl
 
-import numpy as np
+from .detector import PARAMS, SETTINGS, Harris3D
 
-from shrecbench.core import Key, Mesh, Param, ShapeContext, hookimpl
-
-from . import kernels
-
-NEIGHBOURHOODS = ("adaptive", "rings")
-SELECTIONS = ("fraction", "clustering")
-
-
-@dataclass(frozen=True)
-class LocalQuadrics(Key):
-    """The local quadric fits of every vertex and the base ``sigma(x)`` of its Gaussian window.
-
-    ``size`` is ``delta`` as a fraction of the bounding-box diagonal (adaptive) or the ring
-    count ``k`` (rings); ``sigma(x)`` is ``delta / rho(x)`` (adaptive, the paper) or
-    ``d(x, R_k(x)) / k`` (rings). The value is ``(QuadricFits, sigma)``.
-    """
-
-    neighbourhood: str
-    size: float
-    max_rings: int
-    window_center: str
-
-    def compute(self, ctx: ShapeContext) -> tuple[kernels.QuadricFits, np.ndarray]:
-        if self.neighbourhood == "adaptive":
-            delta, max_k = self.size * ctx.bbox_diagonal, self.max_rings
-        else:
-            delta, max_k = np.inf, int(self.size)
-        grown = kernels.grow_neighbourhoods(ctx.adjacency, ctx.mesh.vertices, delta, max_k)
-        reach = delta if self.neighbourhood == "adaptive" else grown.outer
-        return kernels.fit_quadrics(grown.moments, self.window_center), reach / np.maximum(grown.rho, 1)
-
-
-@dataclass(frozen=True)
-class HarrisResponse(Key):
-    """The Harris response of every vertex; ``-inf`` where the neighbourhood has under 6 points."""
-
-    quadrics: LocalQuadrics
-    harris_k: float
-    sigma_scale: float
-    normalization: str
-
-    def compute(self, ctx: ShapeContext) -> np.ndarray:
-        fits, sigma = ctx.get(self.quadrics)
-        sigma = self.sigma_scale * sigma
-        a, b, c = kernels.structure_tensor(fits.coefficients, sigma)
-        mass = kernels.window_mass(sigma, self.normalization)
-        response = kernels.harris_response(mass * a, mass * b, mass * c, self.harris_k)
-        response[~fits.valid] = -np.inf
-        return response
-
-
-class Harris3D:
-    """Harris 3D detector: response per vertex, local maxima, then fraction or clustering selection."""
-
-    def __init__(
-        self,
-        neighbourhood: str,
-        delta: float,
-        rings: int,
-        max_rings: int,
-        harris_k: float,
-        sigma_scale: float,
-        normalization: str,
-        window_center: str,
-        maxima_rings: int,
-        selection: str,
-        fraction: float,
-        cluster_radius: float,
-    ):
-        self.neighbourhood, self.delta, self.rings, self.max_rings = neighbourhood, delta, rings, max_rings
-        self.harris_k, self.sigma_scale, self.normalization = harris_k, sigma_scale, normalization
-        self.window_center, self.maxima_rings = window_center, maxima_rings
-        self.selection, self.fraction, self.cluster_radius = selection, fraction, cluster_radius
-
-    def response(self, mesh: Mesh, ctx: ShapeContext) -> np.ndarray:
-        """The Harris response of every vertex (memoized in ``ctx``)."""
-        adaptive = self.neighbourhood == "adaptive"
-        quadrics = LocalQuadrics(
-            self.neighbourhood, float(self.delta if adaptive else self.rings),
-            int(self.max_rings) if adaptive else 0, self.window_center,
-        )
-        return ctx.get(HarrisResponse(quadrics, float(self.harris_k), float(self.sigma_scale), self.normalization))
-
-    def candidates(self, mesh: Mesh, ctx: ShapeContext) -> np.ndarray:
-        """Vertices with a finite response, local maxima over ``maxima_rings`` rings (all if 0)."""
-        response = self.response(mesh, ctx)
-        if self.maxima_rings == 0:
-            return np.flatnonzero(np.isfinite(response))
-        if self.maxima_rings == 1:
-            adjacency = ctx.adjacency
-            mask = kernels.local_maxima(response, adjacency.indptr, adjacency.indices)
-        else:
-            rings = ctx.rings(self.maxima_rings)
-            mask = kernels.local_maxima(response, rings.indptr, rings.indices)
-        return np.flatnonzero(mask)
-
-    def detect(self, mesh: Mesh, ctx: ShapeContext) -> np.ndarray:
-        response = self.response(mesh, ctx)
-        candidates = self.candidates(mesh, ctx)
-        if self.selection == "fraction":
-            count = max(1, int(self.fraction * mesh.n_vertices))
-            chosen = kernels.select_strongest(response, candidates, count)
-        else:
-            radius = self.cluster_radius * ctx.bbox_diagonal
-            chosen = kernels.select_clustering(mesh.vertices, response, candidates, radius)
-        return np.sort(chosen)
-
-
-PARAMS = [
-    Param("neighbourhood", str, "adaptive",
-          "'adaptive': rings grow until they reach delta (the paper's rho(x)); 'rings': fixed k-rings",
-          choices=NEIGHBOURHOODS),
-    Param("delta", float, 0.01, "adaptive: delta as a fraction of the bounding-box diagonal",
-          low=0.0, low_open=True, high=1.0),
-    Param("rings", int, 2, "rings: the fixed ring count k", low=1, high=20),
-    Param("max_rings", int, 50, "adaptive: the largest rho(x) allowed", low=1, high=1000),
-    Param("harris_k", float, 0.04, "k of the response det(E) - k tr(E)^2", low=0.0, high=0.25),
-    Param("sigma_scale", float, 1.0,
-          "factor on sigma(x) (delta / rho(x), or d(x, R_k(x)) / k for fixed rings)", low=0.0, low_open=True),
-    Param("normalization", str, "unit",
-          "Gaussian window: 'unit' (mass 1, scale-invariant response) or 'paper' (SHREC'10's 1/(sqrt(2 pi) sigma))",
-          choices=("unit", "paper")),
-    Param("window_center", str, "vertex",
-          "where the Gaussian window is centred in the fitted plane: 'vertex' (Sipiran & Bustos) or 'centroid'",
-          choices=("vertex", "centroid")),
-    Param("maxima_rings", int, 1, "candidates are local maxima over this many rings (0: every vertex)", low=0, high=10),
-    Param("selection", str, "fraction",
-          "'fraction': the strongest fraction of the vertex count; 'clustering': greedy, drop within cluster_radius",
-          choices=SELECTIONS),
-    Param("fraction", float, 0.01,
-          "fraction selection: floor(fraction * vertices) points (at least 1, at most the candidates)",
-          low=0.0, low_open=True, high=1.0),
-    Param("cluster_radius", float, 0.01,
-          "clustering: Euclidean drop radius as a fraction of the bounding-box diagonal",
-          low=0.0, low_open=True, high=1.0),
-]
-
-SETTINGS = {
-    "H1": ("adaptive rings (delta = 1% of the diagonal), strongest 0.72% of the vertices",
-           {"neighbourhood": "adaptive", "delta": 0.01, "selection": "fraction", "fraction": 0.0072}),
-    "H2": ("fixed 2-rings, strongest 0.72% of the vertices",
-           {"neighbourhood": "rings", "rings": 2, "selection": "fraction", "fraction": 0.0072}),
-    "H3": ("fixed 2-rings, clustering selection (drop radius 3.2% of the diagonal)",
-           {"neighbourhood": "rings", "rings": 2, "selection": "clustering", "cluster_radius": 0.032}),
-}
-"""The SHREC'10 settings as presets of ``harris3d`` (choices and reasons: docs/methods/harris3d.md)."""
+__all__ = ["Harris3D"]
 
 
 @hookimpl

@@ -1,7 +1,8 @@
-"""Shape-context keys the metrics share: geodesic nearest-feature labels and the geodesic diameter.
+"""Shape-context keys of the metrics: geodesic nearest-feature labels, the geodesic diameter and
+the matching metric's candidate balls.
 
-Both persist in the context's disk cache, so a null shape's labels are computed once and read by
-every worker that scores one of its transformed shapes.
+All persist in the context's disk cache, so a null shape's labels and balls are computed once and
+read by every worker that scores one of its transformed shapes.
 """
 
 from __future__ import annotations
@@ -10,11 +11,14 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
+import scipy.sparse as sp
 
 from shrecbench.core import ArrayKey, Key, ShapeContext
 from shrecbench.core.geometry import basic
+from shrecbench.core.geometry.geodesic import exact_geodesic_distance
 
 from . import kernels
+from . import matching_kernels as mk
 
 
 @dataclass(frozen=True)
@@ -54,3 +58,27 @@ class GeodesicDiameter(Key):
 
     def unpack(self, arrays: dict[str, np.ndarray]) -> float:
         return float(arrays["diameter"][0])
+
+
+@dataclass(frozen=True)
+class CandidateBalls(Key):
+    """Boolean CSR ``(len(sources), n)``: the vertices within exact geodesic ``radius`` of each source.
+
+    One truncated run per source on the faces it can reach (:class:`~.matching_kernels.LocalExactDistance`);
+    computed once per null shape and candidate set, kept in the disk cache, read by every pair.
+    """
+
+    sources: tuple[int, ...]
+    radius: float
+    persist: ClassVar[bool] = True
+
+    def compute(self, ctx: ShapeContext) -> sp.csr_matrix:
+        local = mk.LocalExactDistance(ctx.mesh.vertices, ctx.mesh.faces, exact_geodesic_distance)
+        return mk.balls(np.asarray(self.sources, dtype=np.int64), ctx.mesh.n_vertices, self.radius, local)
+
+    def pack(self, value: sp.csr_matrix) -> dict[str, np.ndarray]:
+        return {"indptr": value.indptr, "indices": value.indices, "shape": np.array(value.shape)}
+
+    def unpack(self, arrays: dict[str, np.ndarray]) -> sp.csr_matrix:
+        indices = arrays["indices"]
+        return sp.csr_matrix((np.ones(indices.size, dtype=bool), indices, arrays["indptr"]), shape=tuple(arrays["shape"]))

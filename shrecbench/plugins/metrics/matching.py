@@ -9,16 +9,12 @@ sweeping the threshold on the nearest-neighbour distance ratio ``d1 / d2`` trace
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
-
 import numpy as np
-import scipy.sparse as sp
 
-from shrecbench.core import Key, MethodOutput, Param, ShapeContext, ShapePair
-from shrecbench.core.geometry.geodesic import exact_geodesic_distance
+from shrecbench.core import MethodOutput, Param, ShapeContext, ShapePair
 
 from . import matching_kernels as mk
+from .keys import CandidateBalls
 
 PARAMS = [
     Param("radius", float, 5.0, "a match is correct within R of the ground truth, in TOSCA units (x the null's length_unit)",
@@ -26,30 +22,6 @@ PARAMS = [
     Param("n_points", int, 1000, "dense descriptors: size of the seeded subset of the null shape's vertices", low=2),
     Param("seed", int, 0, "dense descriptors: seed of that subset"),
 ]
-
-
-@dataclass(frozen=True)
-class CandidateBalls(Key):
-    """Boolean CSR ``(len(sources), n)``: the vertices within exact geodesic ``radius`` of each source.
-
-    One truncated run per source on the faces it can reach (:class:`~.matching_kernels.LocalExactDistance`);
-    computed once per null shape and candidate set, kept in the disk cache, read by every pair.
-    """
-
-    sources: tuple[int, ...]
-    radius: float
-    persist: ClassVar[bool] = True
-
-    def compute(self, ctx: ShapeContext) -> sp.csr_matrix:
-        local = mk.LocalExactDistance(ctx.mesh.vertices, ctx.mesh.faces, exact_geodesic_distance)
-        return mk.balls(np.asarray(self.sources, dtype=np.int64), ctx.mesh.n_vertices, self.radius, local)
-
-    def pack(self, value: sp.csr_matrix) -> dict[str, np.ndarray]:
-        return {"indptr": value.indptr, "indices": value.indices, "shape": np.array(value.shape)}
-
-    def unpack(self, arrays: dict[str, np.ndarray]) -> sp.csr_matrix:
-        indices = arrays["indices"]
-        return sp.csr_matrix((np.ones(indices.size, dtype=bool), indices, arrays["indptr"]), shape=tuple(arrays["shape"]))
 
 
 def dense_subset(n_vertices: int, n_points: int, seed: int) -> np.ndarray:

@@ -3,15 +3,15 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
-from shrecbench.core import Adjacency, Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
+from shrecbench.core import Correspondence, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength, length_unit
-from .kernels import SublevelSets, graph_distance, grow, relative_edge_change, rotation_matrices, smoothstep
+from .kernels import SublevelSets, grow, relative_edge_change, rotation_matrices, smoothstep
+from .keys import Protrusions
 
 PARAMS = [
     Param("use_poses", bool, True, "use the other poses of the shape found beside it first (version k: pose k)"),
@@ -28,80 +28,6 @@ TRIES = 6
 """Random bends tried per protrusion before it is left straight."""
 CLEARANCE = 0.01
 """A bend may not bring a limb nearer than this (in units of sqrt(area)) to the rest of the shape."""
-
-
-@dataclass(frozen=True)
-class Protrusion:
-    """A limb-like part: its tip vertex and the edge-path distances from the tip at which it can bend."""
-
-    tip: int
-    joints: tuple[float, ...]
-
-
-def farthest_tips(weighted_adjacency: sp.spmatrix, vertices: np.ndarray, count: int) -> tuple[list[int], list[np.ndarray]]:
-    """``count`` farthest-point samples by edge-path distance (the first is the vertex farthest
-    from the centroid), with the distance field of each."""
-    first = int(np.argmax(np.linalg.norm(vertices - vertices.mean(axis=0), axis=1)))
-    tips, fields = [first], [graph_distance(weighted_adjacency, first)[0]]
-    nearest = fields[0].copy()
-    for _ in range(count - 1):
-        nxt = int(np.argmax(np.where(np.isfinite(nearest), nearest, -1.0)))
-        if nearest[nxt] <= 0:
-            break
-        tips.append(nxt)
-        fields.append(graph_distance(weighted_adjacency, nxt)[0])
-        np.minimum(nearest, fields[-1], out=nearest)
-    return tips, fields
-
-
-def find_protrusions(
-    vertices: np.ndarray, faces: np.ndarray, weighted_adjacency: sp.spmatrix, areas: np.ndarray, unit: float,
-    candidates: int = 10, band: float = 0.3, joints: int = 16, shortest: float = 0.08, longest: float = 0.6,
-    max_perimeter: float = 2.0, max_area: float = 0.25,
-) -> tuple[list[Protrusion], list[np.ndarray]]:
-    """Tips of limbs and the distances at which they can bend (joints), with each tip's distance field.
-
-    Tips are ``candidates`` farthest-point samples. A distance ``L`` from a tip, tried on a
-    geometric grid from ``shortest`` to ``longest`` times ``unit``, is a joint if at
-    ``L * (1 - band)``, ``L`` and ``L * (1 + band)`` the region nearer to the tip has a single
-    boundary loop shorter than ``max_perimeter * L`` (a tube's cross-section; a disk on a flat or
-    saddle-shaped part has a perimeter near ``6 L``) and the region within ``L * (1 + band)``
-    holds less than ``max_area`` of the area. A tip with at least one joint is a protrusion.
-    """
-    tips, fields = farthest_tips(weighted_adjacency, vertices, candidates)
-    grid = unit * np.geomspace(shortest, longest, joints)
-    limit = max_area * areas.sum()
-    found, found_fields = [], []
-    for tip, distance in zip(tips, fields):
-        levels = SublevelSets(vertices, faces, distance)
-        order = np.argsort(distance)
-        sorted_distance, cumulative = distance[order], np.cumsum(areas[order])
-        valid = []
-        for joint in grid.tolist():
-            reach = int(np.searchsorted(sorted_distance, joint * (1 + band)))
-            if reach and cumulative[reach - 1] >= limit:
-                break
-            boundaries = [levels.boundary(joint * k) for k in (1 - band, 1.0, 1 + band)]
-            if all(b.loops == 1 and b.length < max_perimeter * joint for b in boundaries):
-                valid.append(float(joint))
-        if valid:
-            found.append(Protrusion(int(tip), tuple(valid)))
-            found_fields.append(distance)
-    return found, found_fields
-
-
-@dataclass(frozen=True)
-class Protrusions(Key):
-    """The protrusions of the null shape (:func:`find_protrusions`) and their distance fields."""
-
-    band: float = 0.3
-
-    def compute(self, ctx: ShapeContext) -> tuple[tuple[Protrusion, ...], tuple[np.ndarray, ...]]:
-        found, fields = find_protrusions(
-            ctx.mesh.vertices, ctx.mesh.faces, ctx.get(Adjacency(True)), ctx.vertex_areas, length_unit(ctx),
-            band=self.band,
-        )
-        return tuple(found), tuple(fields)
 
 
 def bend(

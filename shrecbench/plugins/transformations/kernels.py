@@ -7,6 +7,7 @@ where there is none.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -360,3 +361,86 @@ class SublevelSets:
         mid = 0.5 * (self.vertices[edges[:, 0]] + self.vertices[edges[:, 1]])
         centroid = (mid * lengths[:, None]).sum(axis=0) / lengths.sum()
         return SublevelBoundary(loops, float(lengths.sum()), centroid)
+
+
+@dataclass(frozen=True)
+class Protrusion:
+    """A limb-like part: its tip vertex and the edge-path distances from the tip at which it can bend."""
+
+    tip: int
+    joints: tuple[float, ...]
+
+
+def farthest_tips(weighted_adjacency: sp.spmatrix, vertices: np.ndarray, count: int) -> tuple[list[int], list[np.ndarray]]:
+    """``count`` farthest-point samples by edge-path distance (the first is the vertex farthest
+    from the centroid), with the distance field of each."""
+    first = int(np.argmax(np.linalg.norm(vertices - vertices.mean(axis=0), axis=1)))
+    tips, fields = [first], [graph_distance(weighted_adjacency, first)[0]]
+    nearest = fields[0].copy()
+    for _ in range(count - 1):
+        nxt = int(np.argmax(np.where(np.isfinite(nearest), nearest, -1.0)))
+        if nearest[nxt] <= 0:
+            break
+        tips.append(nxt)
+        fields.append(graph_distance(weighted_adjacency, nxt)[0])
+        np.minimum(nearest, fields[-1], out=nearest)
+    return tips, fields
+
+
+def find_protrusions(
+    vertices: np.ndarray, faces: np.ndarray, weighted_adjacency: sp.spmatrix, areas: np.ndarray, unit: float,
+    candidates: int = 10, band: float = 0.3, joints: int = 16, shortest: float = 0.08, longest: float = 0.6,
+    max_perimeter: float = 2.0, max_area: float = 0.25,
+) -> tuple[list[Protrusion], list[np.ndarray]]:
+    """Tips of limbs and the distances at which they can bend (joints), with each tip's distance field.
+
+    Tips are ``candidates`` farthest-point samples. A distance ``L`` from a tip, tried on a
+    geometric grid from ``shortest`` to ``longest`` times ``unit``, is a joint if at
+    ``L * (1 - band)``, ``L`` and ``L * (1 + band)`` the region nearer to the tip has a single
+    boundary loop shorter than ``max_perimeter * L`` (a tube's cross-section; a disk on a flat or
+    saddle-shaped part has a perimeter near ``6 L``) and the region within ``L * (1 + band)``
+    holds less than ``max_area`` of the area. A tip with at least one joint is a protrusion.
+    """
+    tips, fields = farthest_tips(weighted_adjacency, vertices, candidates)
+    grid = unit * np.geomspace(shortest, longest, joints)
+    limit = max_area * areas.sum()
+    found, found_fields = [], []
+    for tip, distance in zip(tips, fields):
+        levels = SublevelSets(vertices, faces, distance)
+        order = np.argsort(distance)
+        sorted_distance, cumulative = distance[order], np.cumsum(areas[order])
+        valid = []
+        for joint in grid.tolist():
+            reach = int(np.searchsorted(sorted_distance, joint * (1 + band)))
+            if reach and cumulative[reach - 1] >= limit:
+                break
+            boundaries = [levels.boundary(joint * k) for k in (1 - band, 1.0, 1 + band)]
+            if all(b.loops == 1 and b.length < max_perimeter * joint for b in boundaries):
+                valid.append(float(joint))
+        if valid:
+            found.append(Protrusion(int(tip), tuple(valid)))
+            found_fields.append(distance)
+    return found, found_fields
+
+
+def decimate(vertices: np.ndarray, faces: np.ndarray, face_targets: Sequence[int], optimal_placement: bool
+             ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Quadric edge collapse (Garland & Heckbert, pymeshlab) to each face count in turn.
+
+    Each target continues from the previous result, so the five strengths cost about one
+    decimation. Normals are kept from flipping and the topology (genus, boundaries) is kept.
+    """
+    import pymeshlab
+
+    meshset = pymeshlab.MeshSet()
+    meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces.astype(np.int32)))
+    results = []
+    for target in face_targets:
+        meshset.meshing_decimation_quadric_edge_collapse(
+            targetfacenum=int(target), qualitythr=0.3, preserveboundary=True, preservenormal=True,
+            preservetopology=True, optimalplacement=bool(optimal_placement), planarquadric=False, autoclean=True,
+        )
+        meshset.meshing_remove_unreferenced_vertices()
+        current = meshset.current_mesh()
+        results.append((current.vertex_matrix().astype(np.float64), current.face_matrix().astype(np.int64)))
+    return results

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from shrecbench.core import Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
+from shrecbench.core import Correspondence, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength
 from .kernels import closest_surface_vertices
+from .keys import DecimationChain
 
 PARAMS = [
     Param("keep_at_1", float, 0.8, "share of the null shape's vertices kept at strength 1; calibrated to the paper's tables (docs/transformations.md)", low=0, high=1, low_open=True),
@@ -27,42 +27,6 @@ SUMMARY = "down-sampling by quadric edge collapse, to 15% of the vertices at str
 def kept_fractions(keep_at_1: float, keep_at_5: float) -> tuple[float, ...]:
     """The share of vertices kept at strengths 1-5, geometric from ``keep_at_1`` to ``keep_at_5``."""
     return tuple(float(keep_at_1 * (keep_at_5 / keep_at_1) ** ((s - 1) / 4.0)) for s in range(1, 6))
-
-
-def decimate(vertices: np.ndarray, faces: np.ndarray, face_targets: Sequence[int], optimal_placement: bool
-             ) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Quadric edge collapse (Garland & Heckbert, pymeshlab) to each face count in turn.
-
-    Each target continues from the previous result, so the five strengths cost about one
-    decimation. Normals are kept from flipping and the topology (genus, boundaries) is kept.
-    """
-    import pymeshlab
-
-    meshset = pymeshlab.MeshSet()
-    meshset.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces.astype(np.int32)))
-    results = []
-    for target in face_targets:
-        meshset.meshing_decimation_quadric_edge_collapse(
-            targetfacenum=int(target), qualitythr=0.3, preserveboundary=True, preservenormal=True,
-            preservetopology=True, optimalplacement=bool(optimal_placement), planarquadric=False, autoclean=True,
-        )
-        meshset.meshing_remove_unreferenced_vertices()
-        current = meshset.current_mesh()
-        results.append((current.vertex_matrix().astype(np.float64), current.face_matrix().astype(np.int64)))
-    return results
-
-
-@dataclass(frozen=True)
-class DecimationChain(Key):
-    """The null shape decimated to each of ``fractions`` of its faces (one chain, shared by the strengths)."""
-
-    fractions: tuple[float, ...]
-    optimal_placement: bool
-
-    def compute(self, ctx: ShapeContext) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
-        mesh = ctx.mesh
-        targets = [max(4, int(round(f * mesh.n_faces))) for f in self.fractions]
-        return tuple(decimate(mesh.vertices, mesh.faces, targets, self.optimal_placement))
 
 
 def nearest_vertex_correspondence(null: Mesh, vertices: np.ndarray, faces: np.ndarray) -> Correspondence:

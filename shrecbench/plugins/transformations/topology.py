@@ -3,18 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from shrecbench.core import Adjacency, Correspondence, Key, Mesh, Param, ShapeContext, TransformedShape
+from shrecbench.core import Correspondence, Mesh, Param, ShapeContext, TransformedShape
 
 from .common import check_strength, length_unit
-from .isometry import Protrusions, bend
+from .isometry import bend
 from .kernels import (
     SublevelSets,
     cast_rays,
-    graph_distance,
     grow,
     match_face_corners,
     orientation_sign,
@@ -22,6 +20,7 @@ from .kernels import (
     unit_face_normals,
     weld_triangle_pairs,
 )
+from .keys import Landmarks, Protrusions
 
 PARAMS = [
     Param("welds", int, 8, "welds per unit of strength (strength s makes up to s * welds)", low=1),
@@ -40,9 +39,6 @@ PARAMS = [
 ]
 SUMMARY = "topology: facing triangles close in space but far along the surface welded together (a new handle each)"
 
-LANDMARKS = 32
-
-
 def weld_candidates(vertices: np.ndarray, faces: np.ndarray, max_gap: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Facing triangle pairs across a gap: ``(face, facing face, gap)`` for every face whose outward
     normal ray from its centroid first hits, within ``max_gap``, a face turned towards it."""
@@ -58,32 +54,6 @@ def weld_candidates(vertices: np.ndarray, faces: np.ndarray, max_gap: float) -> 
     keep = facing & (target != source)
     return source[keep], target[keep], t_hit[source[keep]] + offset
 
-
-
-@dataclass(frozen=True)
-class Landmarks(Key):
-    """Edge-path distances ``(count, n)`` from ``count`` farthest-point landmarks to every vertex.
-
-    For any two vertices ``max_l |D[l, a] - D[l, b]|`` is a lower bound of their edge-path
-    distance (triangle inequality), which certifies "far along the surface" without a search
-    per pair.
-    """
-
-    count: int = LANDMARKS
-
-    def compute(self, ctx: ShapeContext) -> np.ndarray:
-        weighted = ctx.get(Adjacency(True))
-        v = ctx.mesh.vertices
-        first = int(np.argmax(np.linalg.norm(v - v.mean(axis=0), axis=1)))
-        rows = [graph_distance(weighted, first)[0]]
-        nearest = rows[0].copy()
-        for _ in range(self.count - 1):
-            nxt = int(np.argmax(np.where(np.isfinite(nearest), nearest, -1.0)))
-            if nearest[nxt] <= 0:
-                break
-            rows.append(graph_distance(weighted, nxt)[0])
-            np.minimum(nearest, rows[-1], out=nearest)
-        return np.vstack(rows)
 
 
 def surface_distance_lower_bound(landmarks: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
