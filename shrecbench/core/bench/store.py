@@ -29,7 +29,6 @@ import io
 import json
 import logging
 import os
-import re
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -38,7 +37,9 @@ import numpy as np
 import pandas as pd
 
 from shrecbench.core.errors import ShrecbenchError
+from shrecbench.core.geometry import files
 from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.plugin.protocols import MethodOutput
 
 log = logging.getLogger(__name__)
@@ -65,17 +66,13 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}"
 
 
+NAME_LENGTH = 60
+"""The longest shape id or setting label kept in a results file's name."""
+
+
 def slug(text: str) -> str:
-    """A file-name-safe form of a shape id or setting label."""
-    return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", text)[:60]
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
+    """A file-name-safe form of a shape id or setting label (:func:`~shrecbench.core.geometry.files.slug`)."""
+    return files.slug(text, NAME_LENGTH)
 
 
 class ResultsStore:
@@ -95,7 +92,7 @@ class ResultsStore:
         return self.root / "run.json"
 
     def write_run(self, description: dict[str, Any]) -> None:
-        text = json.dumps(description, indent=1, sort_keys=True, default=_json_default) + "\n"
+        text = json.dumps(jsonable(description, nonfinite_as_text=False), indent=1, sort_keys=True, default=str) + "\n"
         atomic_write_bytes(self.run_path, text.encode())
 
     def read_run(self) -> dict[str, Any] | None:
@@ -109,15 +106,12 @@ class ResultsStore:
     def unit_path(self, shape: str, setting: str, key: str) -> Path:
         return self.root / "units" / slug(shape) / f"{slug(setting)}-{key[:20]}.json"
 
-    def has_unit(self, shape: str, setting: str, key: str) -> bool:
-        return self.read_unit(shape, setting, key) is not None
-
     def shared_unit_path(self, key: str) -> Path | None:
         return None if self.shared is None else self.shared / "units" / key[:2] / f"{key}.json"
 
     def write_unit(self, record: dict[str, Any]) -> Path:
         path = self.unit_path(record["shape"], record["setting"], record["key"])
-        data = (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode()
+        data = (_record_json(record)).encode()
         atomic_write_bytes(path, data)
         shared = self.shared_unit_path(record["key"])
         if shared is not None and record.get("status") == "ok":
@@ -137,8 +131,7 @@ class ResultsStore:
         if record is None or record.get("status") != "ok":
             return None
         record["shape"], record["setting"] = shape, setting
-        atomic_write_bytes(self.unit_path(shape, setting, key),
-                           (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode())
+        atomic_write_bytes(self.unit_path(shape, setting, key), _record_json(record).encode())
         return record
 
     def _read_unit_file(self, path: Path, key: str) -> dict[str, Any] | None:
@@ -166,9 +159,6 @@ class ResultsStore:
 
     def null_path(self, null: str, setting: str, key: str) -> Path:
         return self.root / "null" / slug(null) / f"{slug(setting)}-{key[:20]}.npz"
-
-    def has_null(self, null: str, setting: str, key: str) -> bool:
-        return self.load_null(null, setting, key) is not None
 
     def write_null(self, null: str, setting: str, key: str, output: MethodOutput | None, error: str = "") -> None:
         """Store a method's output on a null shape, or the error it raised there."""
@@ -316,6 +306,10 @@ def records_to_frame(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
     for column in ("n_points", "n_points_null"):
         frame[column] = pd.to_numeric(frame[column]).astype("Int64")
     return frame
+
+
+def _record_json(record: dict[str, Any]) -> str:
+    return json.dumps(jsonable(record, nonfinite_as_text=False), sort_keys=True, default=str) + "\n"
 
 
 def _write_shared(path: Path, data: bytes) -> None:
