@@ -24,6 +24,7 @@ from shrecbench.core.plugin.validate import check_descriptors, check_points
 if TYPE_CHECKING:
     from shrecbench.core.geometry.context import ShapeContext
     from shrecbench.core.bench.dataset import ShapeEntry
+    from shrecbench.core.bench.store import ResultsStore
     from shrecbench.core.plugin.registry import Registry
 
 log = logging.getLogger(__name__)
@@ -313,7 +314,6 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
     from shrecbench.core.geometry.context import ShapeContext
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.executors import limited_threads
-    from shrecbench.core.bench.store import ResultsStore
 
     config = job.config
     with limited_threads(config.threads):
@@ -361,7 +361,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.executors import limited_threads
     from shrecbench.core.plugin.protocols import ShapePair
-    from shrecbench.core.bench.store import FORMAT, ResultsStore
+    from shrecbench.core.bench.store import FORMAT
 
     config = job.config
     records: list[dict[str, Any]] = []
