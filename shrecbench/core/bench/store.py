@@ -6,13 +6,20 @@
       run.json                                   what the last run asked for (data set, methods, metrics)
       units/<shape id>/<setting>-<key>.json      one finished (shape, method) unit and its metric values
       null/<null>/<setting>-<key>.npz            a method's output on a null shape (points, descriptors)
-      cache/                                     disk cache of the null shapes' contexts (geodesic fields)
       results.csv | results.parquet              the tidy table of the run
 
 Every file is written atomically, so a killed run leaves only complete units, and ``--resume``
 recomputes exactly the units that have no file. A unit's key is a digest of everything that
 determines it (shape and null hashes, the method's and metrics' names, resolved parameters and
 versions), so changing any of them recomputes instead of reusing a stale result.
+
+A store may have a **shared** results cache (``RUN_CACHE/results``, see
+:func:`shrecbench.core.bench.default_data.run_cache_root`): every finished unit and null-shape
+output that succeeded is also written there under its key alone, and a unit or output missing
+from ``OUT`` is looked up there (and copied into ``OUT``) before it is computed. Keys name content
+(mesh hashes, generation facts, method and metric identities), not paths, so a new ``--out`` on
+the same data reuses what an earlier run computed. Failures are never shared: a fresh run tries
+again.
 """
 
 from __future__ import annotations
@@ -22,7 +29,6 @@ import io
 import json
 import logging
 import os
-import re
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -31,7 +37,9 @@ import numpy as np
 import pandas as pd
 
 from shrecbench.core.errors import ShrecbenchError
+from shrecbench.core.geometry import files
 from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.plugin.protocols import MethodOutput
 
 log = logging.getLogger(__name__)
@@ -58,24 +66,21 @@ def _first_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0] if text else ''}"
 
 
+NAME_LENGTH = 60
+"""The longest shape id or setting label kept in a results file's name."""
+
+
 def slug(text: str) -> str:
-    """A file-name-safe form of a shape id or setting label."""
-    return re.sub(r"[^A-Za-z0-9_.=+-]+", "_", text)[:60]
-
-
-def _json_default(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return str(value)
+    """A file-name-safe form of a shape id or setting label (:func:`~shrecbench.core.geometry.files.slug`)."""
+    return files.slug(text, NAME_LENGTH)
 
 
 class ResultsStore:
     """A results directory (see the module docstring)."""
 
-    def __init__(self, root: str | os.PathLike[str]):
+    def __init__(self, root: str | os.PathLike[str], shared: str | os.PathLike[str] | None = None):
         self.root = Path(root)
+        self.shared = Path(shared) if shared is not None else None
 
     def __repr__(self) -> str:
         return f"ResultsStore({str(self.root)!r})"
@@ -87,7 +92,7 @@ class ResultsStore:
         return self.root / "run.json"
 
     def write_run(self, description: dict[str, Any]) -> None:
-        text = json.dumps(description, indent=1, sort_keys=True, default=_json_default) + "\n"
+        text = json.dumps(jsonable(description, nonfinite_as_text=False), indent=1, sort_keys=True, default=str) + "\n"
         atomic_write_bytes(self.run_path, text.encode())
 
     def read_run(self) -> dict[str, Any] | None:
@@ -101,17 +106,35 @@ class ResultsStore:
     def unit_path(self, shape: str, setting: str, key: str) -> Path:
         return self.root / "units" / slug(shape) / f"{slug(setting)}-{key[:20]}.json"
 
-    def has_unit(self, shape: str, setting: str, key: str) -> bool:
-        return self.read_unit(shape, setting, key) is not None
+    def shared_unit_path(self, key: str) -> Path | None:
+        return None if self.shared is None else self.shared / "units" / key[:2] / f"{key}.json"
 
     def write_unit(self, record: dict[str, Any]) -> Path:
         path = self.unit_path(record["shape"], record["setting"], record["key"])
-        atomic_write_bytes(path, (json.dumps(record, sort_keys=True, default=_json_default) + "\n").encode())
+        data = (_record_json(record)).encode()
+        atomic_write_bytes(path, data)
+        shared = self.shared_unit_path(record["key"])
+        if shared is not None and record.get("status") == "ok":
+            _write_shared(shared, data)
         return path
 
     def read_unit(self, shape: str, setting: str, key: str) -> dict[str, Any] | None:
-        """The stored record of a unit, or ``None`` if there is none (or it is unreadable)."""
-        path = self.unit_path(shape, setting, key)
+        """The stored record of a unit, or ``None`` if there is none (or it is unreadable).
+
+        A unit missing here but in the shared results cache is copied here (as ``shape``/``setting``).
+        """
+        record = self._read_unit_file(self.unit_path(shape, setting, key), key)
+        if record is not None or self.shared is None:
+            return record
+        shared = self.shared_unit_path(key)
+        record = self._read_unit_file(shared, key) if shared is not None and shared.exists() else None
+        if record is None or record.get("status") != "ok":
+            return None
+        record["shape"], record["setting"] = shape, setting
+        atomic_write_bytes(self.unit_path(shape, setting, key), _record_json(record).encode())
+        return record
+
+    def _read_unit_file(self, path: Path, key: str) -> dict[str, Any] | None:
         if not path.exists():
             return None
         try:
@@ -137,9 +160,6 @@ class ResultsStore:
     def null_path(self, null: str, setting: str, key: str) -> Path:
         return self.root / "null" / slug(null) / f"{slug(setting)}-{key[:20]}.npz"
 
-    def has_null(self, null: str, setting: str, key: str) -> bool:
-        return self.load_null(null, setting, key) is not None
-
     def write_null(self, null: str, setting: str, key: str, output: MethodOutput | None, error: str = "") -> None:
         """Store a method's output on a null shape, or the error it raised there."""
         arrays: dict[str, np.ndarray] = {}
@@ -153,14 +173,34 @@ class ResultsStore:
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         atomic_write_bytes(self.null_path(null, setting, key), buffer.getvalue())
+        shared = self.shared_null_path(key)
+        if shared is not None and output is not None and not error:
+            _write_shared(shared, buffer.getvalue())
+
+    def shared_null_path(self, key: str) -> Path | None:
+        return None if self.shared is None else self.shared / "null" / key[:2] / f"{key}.npz"
 
     def load_null(self, null: str, setting: str, key: str) -> tuple[MethodOutput | None, str] | None:
         """``(output, "")`` or ``(None, error it raised)``; ``None`` if nothing intact is stored (a miss).
 
         An unreadable file (truncated, foreign, for another key) is a miss with a warning, so it
-        is recomputed rather than failing every unit of that method.
+        is recomputed rather than failing every unit of that method. An output missing here but in
+        the shared results cache is copied here.
         """
         path = self.null_path(null, setting, key)
+        stored = self._load_null_file(path, key)
+        if stored is not None or self.shared is None:
+            return stored
+        shared = self.shared_null_path(key)
+        if shared is None or not shared.exists():
+            return None
+        stored = self._load_null_file(shared, key)
+        if stored is None or stored[0] is None:
+            return None
+        atomic_write_bytes(path, shared.read_bytes())
+        return stored
+
+    def _load_null_file(self, path: Path, key: str) -> tuple[MethodOutput | None, str] | None:
         if not path.exists():
             return None
         try:
@@ -266,6 +306,18 @@ def records_to_frame(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
     for column in ("n_points", "n_points_null"):
         frame[column] = pd.to_numeric(frame[column]).astype("Int64")
     return frame
+
+
+def _record_json(record: dict[str, Any]) -> str:
+    return json.dumps(jsonable(record, nonfinite_as_text=False), sort_keys=True, default=str) + "\n"
+
+
+def _write_shared(path: Path, data: bytes) -> None:
+    """Write an entry of the shared results cache; a failure there (a full disk, a read-only cache) only warns."""
+    try:
+        atomic_write_bytes(path, data)
+    except OSError as exc:
+        log.warning("could not write the shared results cache entry %s (%s)", path, _first_line(exc))
 
 
 class ResultsTableError(ShrecbenchError):

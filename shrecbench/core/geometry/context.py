@@ -30,6 +30,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from shrecbench.core.geometry.diskcache import DiskCache
+from shrecbench.core.geometry import files
 from shrecbench.core.geometry import basic, geodesic, laplacian, rings, spectrum
 from shrecbench.core.geometry.mesh import Mesh
 
@@ -157,7 +158,7 @@ class Key:
             else:
                 text = repr(value)
             parts.append(f"{f.name}={text}")
-        slug = re.sub(r"[^A-Za-z0-9_.=+-]+", "_", "-".join(parts))
+        slug = files.slug("-".join(parts))
         if len(slug) > MAX_SLUG:  # keep file names within the file system's limit, still unique
             import hashlib
 
