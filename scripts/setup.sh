@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Set up everything shrecbench needs on a new machine: the system libraries open3d loads at import
 # (and Chromium, which the HTML-report test uses), then a virtual environment in .venv with
-# shrecbench, its test dependencies and the plugin packages of plugins_contrib/ installed in
-# editable mode.
+# shrecbench, its test dependencies, dask.distributed (the [dask] extra, for --scheduler) and the
+# plugin packages of plugins_contrib/ installed in editable mode.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -28,10 +28,10 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -e ".[test]"
+.venv/bin/python -m pip install -q -e ".[test,dask]"
 # each with its test extra (shrecbench-wks's tests compare with pyFM, PyPI 'pyfmaps')
 for package in plugins_contrib/*/; do
   if [ -f "$package/pyproject.toml" ]; then .venv/bin/python -m pip install -q -e "${package%/}[test]"; fi
 done
-.venv/bin/python -c "import open3d, pymeshlab, gdist, cholespy, potpourri3d" \
+.venv/bin/python -c "import open3d, pymeshlab, gdist, cholespy, potpourri3d, distributed" \
   && echo "shrecbench is set up: run '.venv/bin/python -m pytest' to test, '.venv/bin/shrecbench --help' to start"

@@ -19,6 +19,9 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
 @click.option("-o", "--out", default="shrecbench-results", show_default=True, type=click.Path(file_okay=False),
               help="Results directory (one file per finished shape and method, the table, a cache).")
 @click.option("-j", "--jobs", default=1, show_default=True, type=click.IntRange(1), help="Worker processes.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the jobs on a Dask cluster: a scheduler address (tcp://host:8786), a scheduler file (.json), "
+                   "or local:N to start N local worker processes (needs the [dask] extra; docs/scaling.md).")
 @click.option("--unit-timeout", default=DEFAULT_UNIT_TIMEOUT, show_default=True, type=click.FloatRange(0),
               help="Seconds one (shape, method) unit may run before it is stopped and recorded as failed (0: no limit).")
 @click.option("--radius", type=click.FloatRange(0, min_open=True), default=None,
@@ -44,7 +47,7 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
               help="Format of the results table.")
 @click.option("--no-cache", is_flag=True, help="Keep no disk cache of the null shapes' geodesic fields.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radius, radius_unit, radius_fraction, ball, metrics,  # type: ignore[no-untyped-def]
+def evaluate_command(detectors, descriptors, data, out, jobs, scheduler, unit_timeout, radius, radius_unit, radius_fraction, ball, metrics,  # type: ignore[no-untyped-def]
                      resume, retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:
     """Evaluate detectors (repeatability) and descriptors (descriptor distance) over a data set.
 
@@ -67,6 +70,7 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
             classes=split_values(classes) or None, strengths=split_ints(strengths, "strength", 1, 5) or None,
             nulls=split_values(nulls) or None, plugins=split_values(plugins), cache=not no_cache,
             results_format=results_format, progress=not no_progress, unit_timeout=unit_timeout or None,
+            scheduler=scheduler,
         )
     except Interrupted as exc:
         click.echo(f"Error: {exc}", err=True)

@@ -35,6 +35,9 @@ def _command_line(ctx: click.Context) -> str:
 @click.option("-o", "--out", default="shrecbench-reproduce", show_default=True, type=click.Path(file_okay=False),
               help="Output directory: dataset/, results/, report/, comparison.{md,csv,json}, reproduce.json.")
 @click.option("-j", "--jobs", default=1, show_default=True, type=click.IntRange(1), help="Worker processes.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the evaluation on a Dask cluster: a scheduler address, a scheduler file (.json), or local:N "
+                   "(needs the [dask] extra; docs/scaling.md).")
 @click.option("--settings", "settings", multiple=True, metavar="NAMES",
               help="Only these of the paper's 14 settings, comma-separated (e.g. H1,DHK1) [default: all].")
 @click.option("--nulls", "nulls", multiple=True, metavar="NAMES",
@@ -45,7 +48,7 @@ def _command_line(ctx: click.Context) -> str:
               help="Hand-written reasons for the gaps ('## <gap id>' sections) [default: results-gaps.md beside --doc].")
 @click.option("--no-renderings", is_flag=True, help="Skip the renderings of detected points in the report (faster).")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def reproduce_command(data, out, jobs, settings, nulls, doc, gaps, no_renderings, no_progress) -> None:  # type: ignore[no-untyped-def]
+def reproduce_command(data, out, jobs, scheduler, settings, nulls, doc, gaps, no_renderings, no_progress) -> None:  # type: ignore[no-untyped-def]
     """Generate the data set from TOSCA, run the paper's 14 settings as it pairs them, and compare with its tables.
 
     Writes the tables, the winners tables and the report (OUT/report), and the comparison with the
@@ -58,7 +61,7 @@ def reproduce_command(data, out, jobs, settings, nulls, doc, gaps, no_renderings
     command = _command_line(click.get_current_context())
     result = reproduce(data=data, out=out, jobs=jobs, settings=_split(settings) or None, nulls=_split(nulls) or None,
                        renderings=not no_renderings, doc=doc, gaps=gaps, progress=not no_progress,
-                       command=command, say=click.echo)
+                       command=command, say=click.echo, scheduler=scheduler)
     comparison = result.comparison
     click.secho(f"\n{'setting':<8} {'ours':>9} {'paper':>9} {'ours-paper':>11}", bold=True)
     for row in comparison.averages.itertuples(index=False):

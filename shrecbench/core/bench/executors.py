@@ -1,18 +1,19 @@
-"""Where jobs run: in this process, or in a pool of local worker processes.
+"""Where jobs run: in this process, in isolated local worker processes, or on a cluster.
 
 The runner needs only a :class:`concurrent.futures.Executor` (``submit`` returning futures that
-``concurrent.futures.wait`` understands), so a cluster executor can be dropped in later, e.g.
-``dask.distributed.Client(...).get_executor()``. Jobs limit their own BLAS/OpenMP threads
-(threadpoolctl, from the job's ``threads``), so workers do not oversubscribe the cores.
+``concurrent.futures.wait`` understands): :class:`InlineExecutor` (``isolate=False``, one job),
+:class:`IsolatedExecutor` (the one way local worker processes are made, ``--jobs N``) and
+:class:`shrecbench.core.bench.cluster.DaskExecutor` (``--scheduler``). Jobs limit their own
+BLAS/OpenMP threads (threadpoolctl, from the job's ``threads``), so workers do not oversubscribe
+the cores.
 """
 
 from __future__ import annotations
 
 import contextlib
-import multiprocessing
 import os
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
 from typing import Any
 
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
@@ -66,41 +67,14 @@ def _init_worker(threads: int) -> None:
     threadpool_limits(limits=threads)
 
 
-def process_executor(jobs: int, threads: int | None = None) -> ProcessPoolExecutor:
-    """A pool of ``jobs`` fresh worker processes (spawned, not forked), each limited to ``threads``.
-
-    The thread variables are also set in the environment the workers are spawned with, so
-    libraries that read them only at import see them too.
-    """
-    threads = threads or threads_per_worker(jobs)
-    return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_init_worker, initargs=(threads,))
-
-
-@contextlib.contextmanager
-def worker_environment(threads: int) -> Iterator[None]:
-    """Set the thread variables in this process's environment while workers are being spawned."""
-    saved = {name: os.environ.get(name) for name in THREAD_VARIABLES}
-    os.environ.update({name: str(threads) for name in THREAD_VARIABLES})
-    try:
-        yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
-
-
-def local_executor(jobs: int) -> Executor:
-    """``InlineExecutor`` for one job at a time, else a process pool of ``jobs`` workers."""
-    return InlineExecutor() if jobs <= 1 else process_executor(jobs)
-
-
 # -- isolated workers -------------------------------------------------------------------------------
 
 DEFAULT_UNIT_TIMEOUT = 3600.0
 """Seconds one (shape, method) unit may run before its worker is killed (``--unit-timeout``)."""
+
+
+class ExecutorBroken(Exception):
+    """The executor can run no more jobs (e.g. the connection to a cluster's scheduler is lost)."""
 
 
 class WorkerDied(Exception):

@@ -177,6 +177,22 @@ def method_name(spec: MethodSpec, registry: "Registry") -> str:
     return getattr(info.factory, "__name__", info.name)
 
 
+def installed_identities(plugins: tuple[str, ...], methods: tuple[MethodSpec, ...],
+                         metrics: tuple[MetricSpec, ...]) -> dict[str, Any]:
+    """What this process would compute for each method and metric (names, versions, resolved parameters).
+
+    Run on every cluster worker and compared with the planning process's, so a worker with
+    another plugin version is refused before it stores results under the wrong key.
+    """
+    from shrecbench import __version__
+
+    registry = build_registry(plugins)
+    found: dict[str, Any] = {"shrecbench": __version__}
+    found.update({f"{spec.kind} {spec.label}": method_identity(spec, registry) for spec in methods})
+    found.update({f"metric {m.name}": metric_identity(m, registry) for m in metrics})
+    return found
+
+
 def applies(metric: Any, kind: str) -> bool:
     return getattr(metric, "applies_to", None) == kind
 

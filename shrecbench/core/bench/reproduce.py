@@ -166,18 +166,25 @@ def reproduce(
     progress: bool = True,
     command: str = "shrecbench reproduce",
     say: Callable[[str], None] = print,
+    scheduler: str | None = None,
 ) -> Reproduction:
     """Run the paper's benchmark and compare with its tables (see the module docstring).
 
     ``settings`` are paper names (default: all 14), ``nulls`` null shape names (default: all in
     the data). ``doc`` also writes the comparison there (``docs/results.md``); ``gaps`` is the
-    hand-written notes on gaps (default: ``results-gaps.md`` beside ``doc``).
+    hand-written notes on gaps (default: ``results-gaps.md`` beside ``doc``). ``scheduler`` runs
+    the evaluation on a Dask cluster (see :func:`shrecbench.core.bench.runner.evaluate`).
     """
     from shrecbench import __version__
 
     from shrecbench.core.bench.report.html import build_report
     from shrecbench.core.bench.runner import evaluate
 
+    if scheduler is not None:  # before generating the data set: a missing dask is a one-line error now
+        from shrecbench.core.bench.cluster import parse_address, require_dask
+
+        parse_address(scheduler)
+        require_dask()
     started = time.perf_counter()
     started_at = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     chosen = paper.select(list(settings) if settings else None)
@@ -197,7 +204,7 @@ def reproduce(
         detectors=[s.spec for s in chosen if s.kind == "detector"],
         descriptors=[s.spec for s in chosen if s.kind == "descriptor"],
         data=dataset, out=out / "results", jobs=jobs, resume=True, nulls=list(nulls) if nulls else None,
-        metrics=list(paper.METRICS), progress=progress,
+        metrics=list(paper.METRICS), progress=progress, scheduler=scheduler,
     )
     seconds["evaluate"] = time.perf_counter() - clock
     say(f"[evaluate] {frame['shape'].nunique()} shapes x {len(chosen)} settings: {seconds['evaluate']:.1f} s")
@@ -212,7 +219,7 @@ def reproduce(
     record: dict[str, Any] = {
         "command": command, "source": str(source) if source is not None else "embedded default data set",
         "dataset": str(dataset), "embedded": embedded, "nulls": null_names, "settings": [s.name for s in chosen],
-        "jobs": jobs, "cpus": os.cpu_count(), "version": __version__,
+        "jobs": jobs, "scheduler": scheduler, "cpus": os.cpu_count(), "version": __version__,
         "started": started_at, "seconds": dict(seconds),
     }
     comparison, paths = write_comparison(out, frame, record, gaps=gaps, doc=doc)

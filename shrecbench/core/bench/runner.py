@@ -14,9 +14,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,12 +26,11 @@ from shrecbench.core.bench.dataset import CLASSES, MANIFEST, STRENGTHS, Dataset
 from shrecbench.core.errors import DatasetError, ParameterError, PluginError, ShrecbenchError
 from shrecbench.core.bench.executors import (
     DEFAULT_UNIT_TIMEOUT,
+    ExecutorBroken,
     InlineExecutor,
     IsolatedExecutor,
     WorkerDied,
-    process_executor,
     threads_per_worker,
-    worker_environment,
 )
 from shrecbench.core.bench.jobs import (
     MethodSpec,
@@ -47,6 +45,7 @@ from shrecbench.core.bench.jobs import (
     run_shape_job,
     unit_key,
 )
+from shrecbench.core.bench.progress import Progress
 from shrecbench.core.plugin.registry import Registry
 from shrecbench.core.bench.store import FORMAT, ResultsStore, records_to_frame
 
@@ -223,25 +222,25 @@ def plan(
     return result
 
 
-def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
-    """Run the plan's jobs: each null's shapes as soon as its null job is done; a progress bar over shapes.
+def execute(plan_: Plan, executor: Executor, progress: bool = True, progress_interval: float | None = None) -> None:
+    """Run the plan's jobs: each null's shapes as soon as its null job is done; progress over finished units.
 
     A job whose worker died (:class:`WorkerDied`: a native crash, the OOM killer, a unit past the
     time limit) becomes a failure of the unit it was computing; its remaining units are resubmitted.
+    Progress is a bar on a terminal, else a line every ``progress_interval`` seconds
+    (:mod:`shrecbench.core.bench.progress`).
     """
-    from tqdm.auto import tqdm
-
     by_null: dict[str, list[ShapeJob]] = {}
     null_of = {s.id: s.null for s in plan_.dataset.shapes}
     for job in plan_.shape_jobs:
         by_null.setdefault(null_of[job.shape], []).append(job)
     pending: dict[Future, NullJob | ShapeJob] = {executor.submit(run_null_job, job): job for job in plan_.null_jobs}
-    failed = 0
-    with tqdm(total=len(plan_.shape_jobs), unit="shape", desc="shapes", disable=None if progress else True,
-              dynamic_ncols=True) as bar:
+    total = sum(len(job.methods) for job in plan_.shape_jobs)
+    with Progress(total, progress, progress_interval) as shown:
         try:
             while pending:
-                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                done, _ = wait(list(pending), timeout=shown.wait_seconds(), return_when=FIRST_COMPLETED)
+                shown.tick()
                 for future in done:
                     job = pending.pop(future)
                     if isinstance(job, NullJob):
@@ -249,7 +248,7 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
                             summary = future.result()
                             if summary["failed"]:
                                 log.warning("on the null shape %s, failed: %s", job.null, ", ".join(summary["failed"]))
-                        except BrokenProcessPool:
+                        except ExecutorBroken:
                             raise
                         except WorkerDied as exc:
                             again = _null_crashed(job, plan_, exc)
@@ -263,28 +262,31 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True) -> None:
                     else:
                         try:
                             records = future.result()
-                        except BrokenProcessPool:
+                        except ExecutorBroken:
                             raise
                         except WorkerDied as exc:
                             records, rest = _shape_crashed(job, plan_, exc)
-                            failed += len(records)
+                            before = _stored_before(job, rest)  # finished by the worker before it died
+                            records = before + records
                             if rest is not None:
                                 pending[executor.submit(run_shape_job, rest)] = rest
-                                continue
-                            records = []
                         except Exception as exc:
                             records = _record_job_failure(job, plan_, exc)
-                        failed += sum(r["status"] != "ok" for r in records)
-                        bar.update(1)
-                        if failed:
-                            bar.set_postfix(failed=failed)
-        except BrokenProcessPool:
-            raise ShrecbenchError("a worker process died (a crash in a plugin's native code, or out of memory); "
-                                  "finished results are stored: run again with --resume") from None
+                        shown.update(len(records), sum(r["status"] != "ok" for r in records))
+        except ExecutorBroken as exc:
+            raise ShrecbenchError(f"{exc}; finished results are stored: run again with --resume") from None
         except BaseException:
             for future in pending:
                 future.cancel()
             raise
+
+
+def _stored_before(job: ShapeJob, rest: ShapeJob | None) -> list[dict[str, Any]]:
+    """The stored records of the units of ``job`` before the one its worker died on."""
+    store = ResultsStore(job.config.store)
+    crashed = len(job.methods) - (len(rest.methods) if rest is not None else 0) - 1
+    found = (store.read_unit(job.shape, spec.label, key) for spec, key in zip(job.methods[:crashed], job.keys))
+    return [record for record in found if record is not None]
 
 
 def _crashed_index(methods: Sequence[MethodSpec], where: str, exc: WorkerDied) -> int:
@@ -424,6 +426,8 @@ def evaluate(
     threads: int | None = None,
     isolate: bool = True,
     unit_timeout: float | None = DEFAULT_UNIT_TIMEOUT,
+    scheduler: str | None = None,
+    progress_interval: float | None = None,
 ) -> pd.DataFrame:
     """Evaluate detectors and descriptors over a data set; returns the tidy results table.
 
@@ -433,10 +437,14 @@ def evaluate(
     the run writes); with ``resume`` the units already there are kept and only the others
     computed, and the table keeps the other settings of earlier runs into ``out``. ``jobs``
     worker processes share the shapes (each limited to ``threads`` BLAS threads, by default the
-    cores divided by ``jobs``). With ``isolate`` (the default) they are isolated workers: a
+    cores divided by ``jobs``). They are isolated workers (:class:`IsolatedExecutor`): a
     native crash or a unit running past ``unit_timeout`` seconds becomes that unit's failure row
-    and the run goes on; ``isolate=False`` with ``jobs=1`` runs in this process. ``executor``
-    replaces the local workers (any :class:`concurrent.futures.Executor`). ``cache`` is the null
+    and the run goes on; ``isolate=False`` with ``jobs=1`` runs in this process. ``scheduler``
+    runs the jobs on a Dask cluster instead (an address, a scheduler file, or ``local:N`` to start
+    N local worker processes; :mod:`shrecbench.core.bench.cluster`), each job with ``threads``
+    (default 1) BLAS threads. ``executor`` replaces the local workers (any
+    :class:`concurrent.futures.Executor`). ``progress`` shows finished units: a bar on a terminal,
+    else a line every ``progress_interval`` seconds (default 60). ``cache`` is the null
     shapes' disk cache (``True``: ``out/cache``; ``None``/``False``: none). A ``KeyboardInterrupt``
     (or SIGTERM turned into one by the CLI) stops the workers, writes the table of what finished
     and raises :class:`Interrupted`.
@@ -447,6 +455,13 @@ def evaluate(
         raise ParameterError(f"jobs must be at least 1; got {jobs}")
     if unit_timeout is not None and unit_timeout < 0:
         raise ParameterError(f"unit_timeout must be positive (or 0 for none); got {unit_timeout}")
+    if scheduler is not None:
+        from shrecbench.core.bench.cluster import parse_address, require_dask
+
+        if executor is not None:
+            raise ParameterError("give either an executor or a scheduler, not both")
+        parse_address(scheduler)
+        require_dask()
     registry = build_registry(tuple(plugins))
     specs = method_specs(registry, detectors, descriptors)
     if not specs:
@@ -471,9 +486,11 @@ def evaluate(
             raise ShrecbenchError(f"{out} holds results on the data set {previous['dataset']}, not {root}: "
                                   "choose another --out to evaluate another data set")
         cache_dir = str(out.resolve() / "cache") if cache is True else (str(cache) if cache else None)
-        workers = executor is None and (jobs > 1 or isolate)
+        workers = executor is None and scheduler is None and (jobs > 1 or isolate)
         if workers and threads is None:
             threads = threads_per_worker(jobs)
+        if scheduler is not None and threads is None:
+            threads = 1  # a Dask worker process runs one job at a time on one core (docs/scaling.md)
         config = RunConfig(str(root), str(out.resolve()), tuple(specs), tuple(metric_list), cache_dir, cache_shapes,
                            tuple(plugins), threads, retry_failed)
         the_plan = plan(registry, config, dataset, classes, strengths, nulls, retry_failed)
@@ -489,26 +506,37 @@ def evaluate(
                  sum(len(j.methods) for j in the_plan.shape_jobs), len(the_plan.shape_jobs))
         interrupted = False
         if the_plan.shape_jobs:
-            with contextlib.ExitStack() as stack:
-                if workers:
-                    stack.enter_context(worker_environment(threads or 1))
-                    if isolate:
+            try:
+                with contextlib.ExitStack() as stack:
+                    if scheduler is not None:
+                        runner = stack.enter_context(_cluster_executor(scheduler, unit_timeout, config))
+                    elif workers:
                         runner = IsolatedExecutor(jobs, threads, unit_timeout)
                         stack.callback(runner.shutdown)
                     else:
-                        runner = stack.enter_context(process_executor(jobs, threads))
-                else:
-                    runner = executor or InlineExecutor()
-                try:
-                    execute(the_plan, runner, progress)
-                except KeyboardInterrupt:
-                    interrupted = True
+                        runner = executor or InlineExecutor()
+                    execute(the_plan, runner, progress, progress_interval)
+            except KeyboardInterrupt:
+                interrupted = True
         frame = collect(the_plan, earlier)
         store.write_table(frame, results_format)
         if interrupted:
             finished = sum(store.read_unit(u.shape, u.setting, u.key) is not None for u in the_plan.units)
             raise Interrupted(out, finished, len(the_plan.units))
     return frame
+
+
+@contextlib.contextmanager
+def _cluster_executor(scheduler: str, unit_timeout: float | None, config: RunConfig) -> Iterator[Executor]:
+    """The Dask executor of ``--scheduler``; a remote cluster's workers must compute what this process would."""
+    from shrecbench.core.bench.cluster import check_workers, dask_executor
+    from shrecbench.core.bench.jobs import installed_identities
+
+    with dask_executor(scheduler, unit_timeout, config.threads or 1) as runner:
+        if not runner.local:
+            args = (config.plugins, config.methods, config.metrics)
+            check_workers(runner, installed_identities, args, installed_identities(*args))
+        yield runner
 
 
 def check_names(what: str, given: Sequence[str] | None, known: Sequence[str], where: str = "") -> None:
