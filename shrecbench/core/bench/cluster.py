@@ -251,8 +251,8 @@ def _local_cluster(workers: int, threads: int) -> Any:
     from distributed import LocalCluster
 
     return LocalCluster(n_workers=workers, processes=True, threads_per_worker=1, memory_limit=0,
-                        dashboard_address=None, env={name: str(threads) for name in THREAD_VARIABLES},
-                        preload=[__name__])
+                        dashboard_address=None, scheduler_kwargs={"dashboard_address": ":0"},  # no fixed port
+                        env={name: str(threads) for name in THREAD_VARIABLES}, preload=[__name__])
 
 
 @contextlib.contextmanager
@@ -277,9 +277,9 @@ def dask_executor(address: str, unit_timeout: float | None = None, threads: int 
                 stack.callback(cluster.close)
                 client = Client(cluster)
             elif kind == "file":
-                client = Client(scheduler_file=where, timeout="30s")
+                client = Client(scheduler_file=where)  # waits distributed.comm.timeouts.connect (30 s)
             else:
-                client = Client(where, timeout="30s")
+                client = Client(where)
         except (OSError, TimeoutError) as exc:
             raise ShrecbenchError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
         stack.callback(client.close)
