@@ -270,7 +270,8 @@ def test_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, plugin):
 # -- interrupted, then resumed -------------------------------------------------------------------------
 
 @pytest.mark.dask
-def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame(tmp_path, plugin):
+@pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
+def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame(tmp_path, plugin, how):
     data = sphere_dataset(tmp_path / "data", classes=("isometry", "noise"), strengths=(1, 2, 3))
     settings = ["every:delay=0.5", "random:count=20"]
     out = tmp_path / "killed"
@@ -285,7 +286,10 @@ def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame
         assert process.poll() is None, (tmp_path / "stderr.txt").read_text()
         time.sleep(0.05)
     below = descendants(process.pid)
-    os.killpg(process.pid, signal.SIGINT)
+    if how == "ctrl-c":  # the terminal sends SIGINT to the whole foreground process group
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        process.send_signal(signal.SIGTERM)
     process.wait(timeout=60)
     log.close()
     left = wait_gone(below)

@@ -247,6 +247,18 @@ class DaskExecutor(Executor):
             self._watcher.join(timeout=5)
 
 
+@contextlib.contextmanager
+def _dask_log_level() -> Iterator[None]:
+    """Dask's own loggers at WARNING inside the block (INFO with ``-vv``): its INFO chatter is not the run's."""
+    logger = logging.getLogger("distributed")
+    saved = logger.level
+    logger.setLevel(logging.INFO if logging.getLogger().getEffectiveLevel() <= logging.DEBUG else logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(saved)
+
+
 def _local_cluster(workers: int, threads: int) -> Any:
     from distributed import LocalCluster
 
@@ -268,6 +280,7 @@ def dask_executor(address: str, unit_timeout: float | None = None, threads: int 
     from distributed import Client
 
     with contextlib.ExitStack() as stack:
+        stack.enter_context(_dask_log_level())
         try:
             if kind == "local":
                 # a worker that dies fails its task at once (the runner records the failure row);
