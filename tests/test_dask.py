@@ -8,6 +8,7 @@ its own worker process on chosen shapes.
 
 from __future__ import annotations
 
+import functools
 import io
 import os
 import signal
@@ -18,17 +19,13 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
 
 from shrecbench.cli import main
-from shrecbench.core import Correspondence, Mesh
-from shrecbench.core.bench.dataset import DatasetWriter
 from shrecbench.core.bench.progress import Progress, status_line
 from shrecbench.core.bench.runner import evaluate
-from shrecbench.testing import icosphere
 
 PLUGIN = textwrap.dedent('''
     """A detector that sleeps, hangs, or kills its own process on the meshes whose name holds ON."""
@@ -37,8 +34,7 @@ PLUGIN = textwrap.dedent('''
     import time
     from pathlib import Path
 
-    import numpy as np
-
+    
     from shrecbench.core import Param, hookimpl
 
 
@@ -86,25 +82,10 @@ def plugin(tmp_path, monkeypatch):
     sys.modules.pop("sbdaskplug", None)
 
 
-def sphere_dataset(root: Path, classes=("isometry", "scale", "noise"), strengths=(1, 2)) -> Path:
-    """An icosphere of radius 20 and rotated, scaled and noisy copies with the identity ground truth."""
-    writer = DatasetWriter(root, seed=0, generator={"name": "tests"})
-    sphere = icosphere(3, radius=20.0)
-    writer.add_null(Mesh(sphere.vertices, sphere.faces, name="ball"))
-    rng = np.random.default_rng(0)
-    for klass in classes:
-        for s in strengths:
-            v, info = sphere.vertices.copy(), {}
-            if klass == "isometry":
-                a = np.radians(10 * s)
-                v = v @ np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]).T
-            elif klass == "scale":
-                v, info = v * (0.5 + 0.5 * s), {"scale": 0.5 + 0.5 * s}
-            elif klass == "noise":
-                v = v + rng.normal(scale=0.1 * s, size=v.shape)
-            writer.add_shape("ball", klass, s, sphere.with_vertices(v), Correspondence.identity(sphere.n_vertices),
-                             s, {"name": klass}, {}, info)
-    return root
+@pytest.fixture()
+def sphere_dataset(sphere_dataset):
+    """conftest's sphere data set, its isometries turned by 10 degrees a strength."""
+    return functools.partial(sphere_dataset, degrees=10.0)
 
 
 def without_timing(frame: pd.DataFrame) -> pd.DataFrame:
@@ -166,12 +147,13 @@ def wait_gone(pids: set[int], seconds: float = 15) -> set[int]:
 # -- same results ----------------------------------------------------------------------------------
 
 @pytest.mark.dask
-def test_a_local_cluster_run_gives_the_local_run_s_frame_and_leaves_no_process(tmp_path, plugin):
+def test_a_local_cluster_run_gives_the_local_run_s_frame_and_leaves_no_process(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     before = workers_below(os.getpid())
-    local = evaluate(SETTINGS, DESCRIPTORS, data=data, out=tmp_path / "local", plugins=["sbdaskplug"], progress=False)
+    local = evaluate(SETTINGS, DESCRIPTORS, data=data, out=tmp_path / "local", plugins=["sbdaskplug"], progress=False,
+                     cache=tmp_path / "local-cache")  # each run its own cache: the second is not served the first's
     cluster = evaluate(SETTINGS, DESCRIPTORS, data=data, out=tmp_path / "dask", plugins=["sbdaskplug"], progress=False,
-                       scheduler="local:2")
+                       scheduler="local:2", cache=tmp_path / "dask-cache")
     assert len(local) == len(cluster) > 0 and set(cluster["status"]) == {"ok"}
     pd.testing.assert_frame_equal(without_timing(cluster), without_timing(local))
     assert pd.read_csv(tmp_path / "dask" / "results.csv").shape == pd.read_csv(tmp_path / "local" / "results.csv").shape
@@ -179,7 +161,7 @@ def test_a_local_cluster_run_gives_the_local_run_s_frame_and_leaves_no_process(t
 
 
 @pytest.mark.dask
-def test_a_remote_scheduler_address_gives_the_same_frame_and_workers_are_checked(tmp_path, plugin):
+def test_a_remote_scheduler_address_gives_the_same_frame_and_workers_are_checked(tmp_path, plugin, sphere_dataset):
     from distributed import LocalCluster
 
     from shrecbench.core.bench.cluster import check_workers, dask_executor
@@ -187,10 +169,11 @@ def test_a_remote_scheduler_address_gives_the_same_frame_and_workers_are_checked
     from shrecbench.core.errors import ShrecbenchError
 
     data = sphere_dataset(tmp_path / "data", classes=("scale", "noise"), strengths=(1,))
-    local = evaluate(SETTINGS, data=data, out=tmp_path / "local", plugins=["sbdaskplug"], progress=False)
+    local = evaluate(SETTINGS, data=data, out=tmp_path / "local", plugins=["sbdaskplug"], progress=False,
+                     cache=tmp_path / "local-cache")
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         remote = evaluate(SETTINGS, data=data, out=tmp_path / "remote", plugins=["sbdaskplug"], progress=False,
-                          scheduler=cluster.scheduler_address)
+                          scheduler=cluster.scheduler_address, cache=tmp_path / "remote-cache")
         pd.testing.assert_frame_equal(without_timing(remote), without_timing(local))
         with dask_executor(cluster.scheduler_address) as executor:
             assert not executor.local
@@ -205,7 +188,7 @@ def test_a_remote_scheduler_address_gives_the_same_frame_and_workers_are_checked
 # -- failures ----------------------------------------------------------------------------------------
 
 @pytest.mark.dask
-def test_a_worker_that_kills_itself_mid_unit_is_that_unit_s_failure_row_and_resume_keeps_it(tmp_path, plugin):
+def test_a_worker_that_kills_itself_mid_unit_is_that_unit_s_failure_row_and_resume_keeps_it(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("isometry", "noise"), strengths=(1, 2))
     out = tmp_path / "out"
     settings = ["every:action=kill,on=noise.1", "random:count=20"]
@@ -225,7 +208,7 @@ def test_a_worker_that_kills_itself_mid_unit_is_that_unit_s_failure_row_and_resu
 
 
 @pytest.mark.dask
-def test_a_worker_killed_from_outside_mid_unit_is_that_unit_s_failure_row(tmp_path, plugin):
+def test_a_worker_killed_from_outside_mid_unit_is_that_unit_s_failure_row(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1, 2))
     pid_file = tmp_path / "worker.pid"
     setting = f"every:on=noise.2,pid_file={pid_file}"
@@ -254,7 +237,7 @@ def test_a_worker_killed_from_outside_mid_unit_is_that_unit_s_failure_row(tmp_pa
 
 
 @pytest.mark.dask
-def test_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, plugin):
+def test_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, plugin, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
     start = time.monotonic()
     frame = evaluate(["every:action=hang,on=noise", "random:count=20"], data=data, out=tmp_path / "out",
@@ -271,7 +254,7 @@ def test_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, plugin):
 
 @pytest.mark.dask
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
-def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame(tmp_path, plugin, how):
+def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame(tmp_path, plugin, how, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("isometry", "noise"), strengths=(1, 2, 3))
     settings = ["every:delay=0.5", "random:count=20"]
     out = tmp_path / "killed"
@@ -306,14 +289,15 @@ def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame
                        scheduler="local:2")
     for path, (content, mtime) in finished.items():  # nothing finished was recomputed
         assert path.read_bytes() == content and path.stat().st_mtime_ns == mtime
-    whole = evaluate(settings, data=data, out=tmp_path / "whole", plugins=["sbdaskplug"], progress=False)
+    whole = evaluate(settings, data=data, out=tmp_path / "whole", plugins=["sbdaskplug"], progress=False,
+                     cache=tmp_path / "whole-cache")  # computed afresh, not read from the interrupted run's cache
     assert len(resumed) == len(whole) > 0
     pd.testing.assert_frame_equal(without_timing(resumed), without_timing(whole))
 
 
 # -- errors ------------------------------------------------------------------------------------------
 
-def test_without_dask_the_scheduler_option_is_a_one_line_error_naming_the_extra(tmp_path, monkeypatch):
+def test_without_dask_the_scheduler_option_is_a_one_line_error_naming_the_extra(tmp_path, monkeypatch, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
     for command in (["evaluate", "-d", "random:count=10", "--data", str(data), "-o", str(tmp_path / "out")],
@@ -327,7 +311,7 @@ def test_without_dask_the_scheduler_option_is_a_one_line_error_naming_the_extra(
 
 @pytest.mark.parametrize("address, problem", [("local:x", "local:N needs a number of workers"),
                                                ("local:0", "at least 1 worker"), ("nowhere.json", "no such scheduler file")])
-def test_a_bad_scheduler_address_is_a_one_line_error(tmp_path, address, problem):
+def test_a_bad_scheduler_address_is_a_one_line_error(tmp_path, address, problem, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     result = CliRunner().invoke(main, ["evaluate", "-d", "random:count=10", "--data", str(data), "-o",
                                        str(tmp_path / "out"), "--scheduler", str(tmp_path / address) if
@@ -338,7 +322,7 @@ def test_a_bad_scheduler_address_is_a_one_line_error(tmp_path, address, problem)
 
 
 @pytest.mark.dask
-def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path):
+def test_an_unreachable_scheduler_is_a_one_line_error(tmp_path, sphere_dataset):
     import socket
 
     import dask
@@ -398,7 +382,7 @@ def test_progress_writes_a_line_per_interval_to_a_log_and_a_bar_to_a_terminal():
     assert quiet.getvalue() == ""
 
 
-def test_a_run_whose_stderr_is_not_a_terminal_reports_finished_units_periodically(tmp_path, plugin, capfd):
+def test_a_run_whose_stderr_is_not_a_terminal_reports_finished_units_periodically(tmp_path, plugin, capfd, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1, 2))
     evaluate(["every:delay=0.3", "random:count=10"], data=data, out=tmp_path / "out", plugins=["sbdaskplug"],
              progress=True, progress_interval=0.2)  # in a worker process: this one waits, and writes the lines

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
+from shrecbench.core.bench.report.intervals import N_BOOT, SEED
 
 
 @click.command("evaluate")
@@ -45,7 +46,8 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
               help="Also load the plugin module MODULE (importable name), besides the installed ones.")
 @click.option("--format", "results_format", type=click.Choice(["csv", "parquet"]), default="csv", show_default=True,
               help="Format of the results table.")
-@click.option("--no-cache", is_flag=True, help="Keep no disk cache of the null shapes' geodesic fields.")
+@click.option("--no-cache", is_flag=True,
+              help="Reuse and keep nothing across runs (shape quantities, finished results): compute everything.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def evaluate_command(detectors, descriptors, data, out, jobs, scheduler, unit_timeout, radius, radius_unit, radius_fraction, ball, metrics,  # type: ignore[no-untyped-def]
                      resume, retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:
@@ -110,11 +112,16 @@ def evaluate_command(detectors, descriptors, data, out, jobs, scheduler, unit_ti
 @click.option("--render-strength", type=click.IntRange(1, 5), default=5, show_default=True,
               help="Strength of the transformed shapes rendered beside the null shape.")
 @click.option("--title", default="shrecbench report", show_default=True)
-def report_command(results, out, no_renderings, render_strength, title) -> None:  # type: ignore[no-untyped-def]
+@click.option("--intervals", is_flag=True, help="Also show the 95% intervals in the Markdown tables (the HTML always does).")
+@click.option("--n-boot", type=click.IntRange(1), default=N_BOOT, show_default=True,
+              help="Bootstrap resamples per interval (docs/statistics.md).")
+@click.option("--seed", type=int, default=SEED, show_default=True, help="Seed of the bootstrap.")
+def report_command(results, out, no_renderings, render_strength, title, intervals, n_boot, seed) -> None:  # type: ignore[no-untyped-def]
     """Write the report of a results directory (or results table): the paper's tables, plots, renderings."""
     from shrecbench.core.bench.report.html import build_report
 
-    paths = build_report(results, out, renderings=not no_renderings, render_strength=render_strength, title=title)
+    paths = build_report(results, out, renderings=not no_renderings, render_strength=render_strength, title=title,
+                         n_boot=n_boot, seed=seed, markdown_intervals=intervals)
     for kind, path in paths.items():
         click.echo(f"{kind}: {path}")
 
