@@ -34,7 +34,8 @@ PLUGIN = textwrap.dedent('''
     import time
     from pathlib import Path
 
-    
+    import numpy as np
+
     from shrecbench.core import Param, hookimpl
 
 
@@ -154,7 +155,7 @@ def test_a_local_cluster_run_gives_the_local_run_s_frame_and_leaves_no_process(t
                      cache=tmp_path / "local-cache")  # each run its own cache: the second is not served the first's
     cluster = evaluate(SETTINGS, DESCRIPTORS, data=data, out=tmp_path / "dask", plugins=["sbdaskplug"], progress=False,
                        scheduler="local:2", cache=tmp_path / "dask-cache")
-    assert len(local) == len(cluster) > 0 and set(cluster["status"]) == {"ok"}
+    assert len(local) == len(cluster) > 0 and set(cluster["status"]) == {"ok"}, set(cluster["error"])
     pd.testing.assert_frame_equal(without_timing(cluster), without_timing(local))
     assert pd.read_csv(tmp_path / "dask" / "results.csv").shape == pd.read_csv(tmp_path / "local" / "results.csv").shape
     assert not wait_gone(workers_below(os.getpid()) - before)  # the cluster's workers were closed
@@ -174,6 +175,7 @@ def test_a_remote_scheduler_address_gives_the_same_frame_and_workers_are_checked
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         remote = evaluate(SETTINGS, data=data, out=tmp_path / "remote", plugins=["sbdaskplug"], progress=False,
                           scheduler=cluster.scheduler_address, cache=tmp_path / "remote-cache")
+        assert set(remote["status"]) == {"ok"}, set(remote["error"])
         pd.testing.assert_frame_equal(without_timing(remote), without_timing(local))
         with dask_executor(cluster.scheduler_address) as executor:
             assert not executor.local
@@ -291,7 +293,7 @@ def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame
         assert path.read_bytes() == content and path.stat().st_mtime_ns == mtime
     whole = evaluate(settings, data=data, out=tmp_path / "whole", plugins=["sbdaskplug"], progress=False,
                      cache=tmp_path / "whole-cache")  # computed afresh, not read from the interrupted run's cache
-    assert len(resumed) == len(whole) > 0
+    assert len(resumed) == len(whole) > 0 and set(whole["status"]) == {"ok"}, set(whole["error"])
     pd.testing.assert_frame_equal(without_timing(resumed), without_timing(whole))
 
 
