@@ -401,12 +401,13 @@ def test_6_an_altered_null_shape_is_an_error_naming_it(tmp_path, sphere_dataset)
 def test_6_corrupt_stored_units_and_null_outputs_are_misses(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1, 2))
     out = tmp_path / "out"
-    whole = evaluate(["random:count=10"], data=data, out=out, progress=False)
+    whole = evaluate(["random:count=10"], data=data, out=out, progress=False, cache=None)  # misses must recompute
     for path in (out / "null").glob("*/*.npz"):
         path.write_bytes(b"garbage")
     unit = next((out / "units").glob("*/*.json"))
     unit.write_text("[1, 2]")
-    again = evaluate(["random:count=10"], data=data, out=out, resume=True, retry_failed=True, progress=False)
+    again = evaluate(["random:count=10"], data=data, out=out, resume=True, retry_failed=True, progress=False,
+                     cache=None)
     assert (again["status"] == "ok").all()
     pd.testing.assert_frame_equal(again.drop(columns=["seconds"]), whole.drop(columns=["seconds"]))
 

@@ -175,7 +175,7 @@ def test_a_killed_run_resumes_to_the_same_table(tmp_path, plugin, sphere_dataset
     for path, (content, mtime) in finished.items():  # nothing finished was recomputed
         assert path.read_bytes() == content and path.stat().st_mtime_ns == mtime
     whole = evaluate(["every:delay=0.4", "random:count=20"], data=data, out=tmp_path / "whole",
-                     plugins=["sbtestplug"], progress=False)
+                     plugins=["sbtestplug"], progress=False, cache=None)  # computed anew, not from the run cache
     assert len(whole) == len(resumed) > 0
     pd.testing.assert_frame_equal(without_timing(resumed), without_timing(whole))
     for setting in ("every:delay=0.4", "random:count=20"):
@@ -197,8 +197,11 @@ def test_resume_is_required_to_reuse_a_results_directory(tmp_path, sphere_datase
 def test_parallel_jobs_give_the_same_results_as_one(tmp_path, sphere_dataset):
     data = sphere_dataset(tmp_path / "data")
     settings = ["random:count=30", "fps:count=15", "random:count=30,weighting=vertex"]
-    one = evaluate(settings, data=data, out=tmp_path / "one", jobs=1, progress=False, results_format="parquet")
-    two = evaluate(settings, data=data, out=tmp_path / "two", jobs=2, progress=False, results_format="parquet")
+    # no run cache: the second run must compute, not read the first run's units
+    one = evaluate(settings, data=data, out=tmp_path / "one", jobs=1, progress=False, results_format="parquet",
+                   cache=None)
+    two = evaluate(settings, data=data, out=tmp_path / "two", jobs=2, progress=False, results_format="parquet",
+                   cache=None)
     pd.testing.assert_frame_equal(without_timing(one), without_timing(two))
     assert (tmp_path / "two" / "results.parquet").exists()
 
