@@ -26,7 +26,7 @@ PLUGIN_SOURCE = textwrap.dedent(
 
     @hookimpl
     def shrecbench_register_detectors(register):
-        register("{name}", Top, summary="highest vertices", params=[Param("count", int, 3, "how many", low=1)])
+        register("{name}", Top, version="1", summary="highest vertices", params=[Param("count", int, 3, "how many", low=1)])
     """
 )
 
@@ -56,7 +56,7 @@ def test_a_third_party_distribution_is_discovered(site):
     make_distribution(site, "fake-top", "fake_top", PLUGIN_SOURCE.format(name="top"))
     registry = discover(site)
     info = registry.get("detector", "top")
-    assert info.distribution == "fake-top" and info.version == "1.2.3"
+    assert info.distribution == "fake-top" and info.distribution_version == "1.2.3" and info.version == "1"
     assert "random" in registry.names("detector")  # built-ins take the same path
     points = registry.create("detector", "top", {"count": 2}).detect(icosphere(1), None)
     assert len(points) == 2
@@ -132,7 +132,7 @@ def test_presets_replace_defaults_and_user_values_override_presets(site):
                 return np.arange(self.k)
         @hookimpl
         def shrecbench_register_detectors(register):
-            register("d5", D, summary="", params=[Param("k", int, 1, "")], preset={"k": 5})
+            register("d", D, version="1", summary="", params=[Param("k", int, 1, "")], presets={"d5": {"k": 5}})
         """))
     info = discover(site).get("detector", "d5")
     assert info.defaults() == {"k": 5}
@@ -166,3 +166,137 @@ def test_farthest_point_sampling_spreads_points_evenly():
     np.fill_diagonal(cosines, -1)
     nearest = np.degrees(np.arccos(cosines.max(axis=1)))
     assert nearest.min() > 45
+
+
+# -- the register() contract -----------------------------------------------------------------------
+
+class Two:
+    def __init__(self, a, b=2):
+        self.a, self.b = a, b
+
+    def detect(self, mesh, ctx):
+        return np.arange(self.a)
+
+
+def registering(hook_name, **calls):
+    """A plugin object whose hook ``hook_name`` makes each register call of ``calls`` (name -> kwargs)."""
+    from shrecbench.core import hookimpl
+
+    class Plugin:
+        pass
+
+    def hook(register):
+        for name, kwargs in calls.items():
+            register(name, **kwargs)
+
+    setattr(Plugin, hook_name, staticmethod(hookimpl(hook)))
+    hook.__name__ = hook_name
+    return Plugin()
+
+
+def failure_of(plugin):
+    registry = Registry()
+    assert not registry.add_plugin(plugin, "probe")
+    return registry.failures[0].error
+
+
+A = [Param("a", int, 1, "")]
+
+
+def test_a_misspelt_keyword_is_an_error_naming_the_plugin_and_the_keyword():
+    error = failure_of(registering("shrecbench_register_detectors",
+                                   two=dict(factory=Two, sumary="x", version="1", params=A)))
+    assert "detector 'two'" in error and "'sumary'" in error and "did you mean 'summary'?" in error
+
+
+def test_a_keyword_of_another_kind_is_refused():
+    error = failure_of(registering("shrecbench_register_detectors",
+                                   two=dict(factory=Two, summary="x", version="1", params=A, detector="SP1")))
+    assert "has no keyword 'detector'" in error and "a detector takes: name, factory, summary, version" in error
+
+
+def test_the_algorithm_version_is_required():
+    error = failure_of(registering("shrecbench_register_detectors", two=dict(factory=Two, summary="x", params=A)))
+    assert "needs the keyword 'version'" in error
+    error = failure_of(registering("shrecbench_register_detectors", two=dict(factory=Two, summary="x", version=2, params=A)))
+    assert "'version' must be a non-empty string" in error
+
+
+def test_the_factory_must_accept_the_declared_parameters():
+    error = failure_of(registering("shrecbench_register_detectors", two=dict(
+        factory=Two, summary="x", version="1", params=[*A, Param("c", int, 0, "")])))
+    assert "does not accept the declared parameter 'c'" in error and "Two" in error
+    error = failure_of(registering("shrecbench_register_detectors", two=dict(factory=Two, summary="x", version="1")))
+    assert "requires 'a', which is not a declared parameter" in error
+
+    class Open:
+        def __init__(self, **params):
+            self.params = params
+
+        def detect(self, mesh, ctx):
+            return np.arange(1)
+
+    registry = Registry()
+    assert registry.add_plugin(registering("shrecbench_register_detectors", open=dict(
+        factory=Open, summary="x", version="1", params=[Param("anything", int, 0, "")])), "probe")
+
+
+def test_typed_kind_keywords_are_checked():
+    metric = dict(factory=lambda: None, summary="x", version="1", scores="detector", higher_is_better=True)
+    assert "'display' must be one of percent, plain" in failure_of(
+        registering("shrecbench_register_metrics", m=dict(metric, display="percentage")))
+    assert "'scores' must be one of detector, descriptor" in failure_of(
+        registering("shrecbench_register_metrics", m=dict(metric, scores="transformation")))
+    assert "not a pair fact" in failure_of(registering("shrecbench_register_metrics", m=dict(metric, needs=("size",))))
+    assert "needs the keyword 'higher_is_better'" in failure_of(registering("shrecbench_register_metrics", m={
+        k: v for k, v in metric.items() if k != "higher_is_better"}))
+    assert "'order' must be an int" in failure_of(registering("shrecbench_register_transformations", t=dict(
+        factory=lambda: None, summary="x", version="1", order="first")))
+    assert "the pair fact 'scale' is a float" in failure_of(registering("shrecbench_register_transformations", t=dict(
+        factory=lambda: None, summary="x", version="1", carries={"scale": str})))
+
+
+def test_presets_register_named_settings_of_one_method():
+    from shrecbench.core import Preset
+
+    registry = Registry()
+    assert registry.add_plugin(registering("shrecbench_register_detectors", two=dict(
+        factory=Two, summary="two points", version="3", params=A,
+        presets={"T5": {"a": 5}, "T7": Preset({"a": 7}, summary="seven")})), "probe")
+    method, t5, t7 = (registry.get("detector", n) for n in ("two", "T5", "T7"))
+    assert (method.method, t5.method, t7.method) == ("two", "two", "two")
+    assert not method.is_preset and t5.is_preset and t7.is_preset
+    assert t5.defaults() == {"a": 5} and t5.summary == "two points" and t7.summary == "seven"
+    assert t7.version == "3"
+    with pytest.raises(ParameterError):
+        registry.get("detector", "T5").resolve({"a": "many"})
+    error = failure_of(registering("shrecbench_register_detectors", two=dict(
+        factory=Two, summary="x", version="1", params=A, presets={"T0": {"b": 1}})))
+    assert "preset 'T0' sets undeclared parameters ['b']" in error
+
+
+def test_builtin_settings_name_their_method():
+    registry = Registry.discover()
+    expected = {("detector", "H1"): "harris3d", ("detector", "HK1"): "hks-maxima", ("detector", "SP2"): "salient",
+                ("descriptor", "SHK2"): "sparse-hks", ("descriptor", "DHK1"): "dense-hks",
+                ("descriptor", "DHK3"): "si-hks", ("descriptor", "SI"): "SI"}
+    assert {key: registry.get(*key).method for key in expected} == expected
+    assert registry.get("descriptor", "SHK2").detector == "HK2" and registry.get("descriptor", "SHK1").detector == "HK1"
+    for info in registry.infos():
+        assert registry.get(info.kind, info.method).method == info.method  # every preset's method is registered
+
+
+def test_hooks_are_called_with_the_arguments_they_declare():
+    from shrecbench.core import hookimpl
+
+    seen = []
+
+    class NoArguments:
+        @staticmethod
+        @hookimpl
+        def shrecbench_register_detectors():
+            seen.append("called")
+
+    registry = Registry()
+    assert registry.add_plugin(NoArguments(), "quiet")
+    assert seen == ["called"]

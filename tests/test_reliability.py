@@ -38,7 +38,7 @@ BAD = textwrap.dedent('''
 
     import numpy as np
 
-    from shrecbench.core import Param, hookimpl
+    from shrecbench.core import Param, Preset, hookimpl
 
 
     class Crash:
@@ -88,17 +88,16 @@ BAD = textwrap.dedent('''
 
     @hookimpl
     def shrecbench_register_detectors(register):
-        register("crash", Crash, summary="segfaults on meshes whose name holds ON", params=[Param("on", str, "noise", "")])
-        register("hang", Hang, summary="sleeps an hour on meshes whose name holds ON", params=[Param("on", str, "noise", "")])
-        register("hog", Hog, summary="asks for 80 TB")
-        register("flaky", Flaky, summary="fails on transformed shapes not named OK", params=[Param("ok", str, "isometry", "")])
+        register("crash", Crash, version="1", summary="segfaults on meshes whose name holds ON", params=[Param("on", str, "noise", "")])
+        register("hang", Hang, version="1", summary="sleeps an hour on meshes whose name holds ON", params=[Param("on", str, "noise", "")])
+        register("hog", Hog, version="1", summary="asks for 80 TB")
+        register("flaky", Flaky, version="1", summary="fails on transformed shapes not named OK", params=[Param("ok", str, "isometry", "")])
 
 
     @hookimpl
     def shrecbench_register_descriptors(register):
-        register("nonfinite", NonFinite, summary="NaN in every 5th row", params=[Param("value", str, "nan", "")])
-        register("nonfinite-inf", NonFinite, summary="Inf in every 5th row", params=[Param("value", str, "nan", "")],
-                 preset={"value": "inf"})
+        register("nonfinite", NonFinite, version="1", summary="NaN in every 5th row", params=[Param("value", str, "nan", "")],
+                 presets={"nonfinite-inf": Preset({"value": "inf"}, summary="Inf in every 5th row")})
 ''')
 
 

@@ -53,17 +53,17 @@ PLUGIN = textwrap.dedent('''
 
     @hookimpl
     def shrecbench_register_detectors(register):
-        register("every", Every, summary="every step-th vertex", params=[
+        register("every", Every, version="1", summary="every step-th vertex", params=[
             Param("step", int, 7, "step", low=1),
             Param("delay", float, 0.0, "seconds to sleep in detect", low=0.0),
             Param("fail_on", str, "", "raise on meshes whose name contains this"),
-        ])
+        ], presets={"every3": {"step": 3}})
 
 
     @hookimpl
     def shrecbench_register_descriptors(register):
-        register("coords", Coords, summary="vertex coordinates at the points", detector="every")
-        register("dense-coords", Coords, summary="vertex coordinates at every vertex")
+        register("coords", Coords, version="1", summary="vertex coordinates at the points", detector="every")
+        register("dense-coords", Coords, version="1", summary="vertex coordinates at every vertex")
 ''')
 
 SCALES = (0.5, 0.875, 1.25, 1.625, 2.0)
@@ -109,8 +109,8 @@ def without_timing(frame: pd.DataFrame) -> pd.DataFrame:
 
 def test_sparse_and_dense_descriptors_through_the_pipeline_have_closed_forms(tmp_path, plugin):
     data = sphere_dataset(tmp_path / "data", classes=("isometry", "scale"))
-    frame = evaluate(["every"], ["coords", "dense-coords"], data=data, out=tmp_path / "out", plugins=["sbtestplug"],
-                     progress=False)
+    frame = evaluate(["every", "every3"], ["coords", "dense-coords"], data=data, out=tmp_path / "out",
+                     plugins=["sbtestplug"], progress=False)
     assert set(frame["status"]) == {"ok"}
     rep = frame[frame["metric"] == "repeatability"].set_index(["shape", "setting"])["value"]
     assert (rep == 1.0).all()  # the same vertices on copies with the identity ground truth
@@ -124,6 +124,8 @@ def test_sparse_and_dense_descriptors_through_the_pipeline_have_closed_forms(tmp
     assert json.loads(row["params"]) == {}
     n = icosphere(3).n_vertices
     assert row["n_points"] == len(range(0, n, 7))
+    preset = frame[frame["setting"] == "every3"]
+    assert set(preset["method"]) == {"every"} and set(preset["n_points"]) == {len(range(0, n, 3))}
 
 
 def test_a_plugin_exception_becomes_a_failure_row_and_the_run_goes_on(tmp_path, plugin):

@@ -7,7 +7,8 @@ import json
 import click
 
 from shrecbench.core.plugin.protocols import KINDS
-from shrecbench.core.plugin.registry import default_registry
+from shrecbench.core.plugin.registration import MetricFacts, TransformationFacts
+from shrecbench.core.plugin.registry import PluginInfo, default_registry
 
 _PLURAL = {k + "s": k for k in KINDS}
 
@@ -31,12 +32,31 @@ def list_command(kind: str | None, as_json: bool) -> None:
         extra = ""
         if info.kind == "descriptor":
             extra = " [dense]" if info.dense else f" [on {info.detector} points]"
-        click.echo(f"  {click.style(info.name, fg='cyan')}  {info.summary}{extra}  ({origin})")
+        method = f"setting of {info.method}, " if info.is_preset else ""
+        click.echo(f"  {click.style(info.name, fg='cyan')}  {info.summary}{extra}  ({method}version {info.version}; {origin})")
+        if info.is_preset:
+            changed = ", ".join(f"{k}={v!r}" for k, v in info.preset.items())
+            click.echo(f"      preset of {info.method}: {changed or 'its defaults'}")
+        for line in _facts_lines(info):
+            click.echo(f"      {line}")
         defaults = info.defaults()
         for param in info.params.params:
             click.echo(f"      {param.name}={defaults[param.name]!r}  {param.help} [{param.allowed()}]")
     if registry.failures:
         click.secho(f"\n{len(registry.failures)} plugins failed to load; see 'shrecbench plugins'", fg="yellow", err=True)
+
+
+def _facts_lines(info: PluginInfo) -> list[str]:
+    """What a transformation or metric registered besides its parameters, one line each."""
+    facts = info.facts
+    if isinstance(facts, TransformationFacts):
+        carries = ", ".join(f"{k} ({t.__name__})" for k, t in facts.carries.items())
+        return [f"title: {facts.title!r}, order {facts.order}" + (f"; carries {carries}" if carries else "")]
+    if isinstance(facts, MetricFacts):
+        direction = "higher is better" if facts.higher_is_better else "lower is better"
+        needs = f"; needs {', '.join(facts.needs)}" if facts.needs else ""
+        return [f"scores {facts.scores}s; ranks {facts.ranks!r} ({direction}, shown {facts.display}){needs}"]
+    return []
 
 
 @click.command("plugins")

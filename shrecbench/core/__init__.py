@@ -42,12 +42,13 @@ from shrecbench.core.plugin.protocols import (
     TransformedShape,
     Transformation,
 )
+from shrecbench.core.plugin.registration import Preset
 from shrecbench.core.plugin.registry import PluginInfo, Registry, default_registry
 
 __all__ = [
     "LAPLACIANS", "Adjacency", "ArrayKey", "Correspondence", "DatasetError", "Descriptor", "Detector", "DiskCache", "Eigenpairs",
     "Geodesic", "Key", "Laplacian", "Mesh", "MeshError", "MethodOutput", "Metric", "Param", "ParamSpec",
-    "ParameterError", "PluginError", "PluginInfo", "Registry", "Rings", "ShapeContext", "ShapePair",
+    "ParameterError", "PluginError", "PluginInfo", "Preset", "Registry", "Rings", "ShapeContext", "ShapePair",
     "ShrecbenchError", "Spectrum", "TransformedShape", "Transformation", "default_registry", "hookimpl",
     "read_mesh", "write_mesh", "BACKENDS", "compiled_module", "TOSCA_SQRT_AREA", "tosca_length_unit",
     "VertexTree",

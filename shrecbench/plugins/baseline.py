@@ -94,12 +94,17 @@ class FarthestPoints(ArrayKey):
         return farthest_point_sampling(distance_from, ctx.mesh.n_vertices, self.count, first)
 
 
+VERSION = "1"
+"""The baselines' version: bump it when their points change (stored results are then recomputed)."""
+
+
 @hookimpl
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
     register(
         "random",
         RandomDetector,
         summary="uniformly random vertices (a floor for repeatability)",
+        version=VERSION,
         params=[
             COUNT,
             SEED,
@@ -111,6 +116,7 @@ def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
         "fps",
         FarthestPointDetector,
         summary="geodesic farthest-point sampling (well-spread points, no shape analysis)",
+        version=VERSION,
         params=[
             COUNT,
             Param("distance", str, "heat", "geodesics used: 'heat' (fast, approximate) or 'exact' (MMP)",

@@ -119,8 +119,8 @@ def test_conforms(kind, name):
 
 def test_sparse_setting_describes_iss_points():
     registry, _ = _registry()
-    assert registry.get("descriptor", "SFPFH").metadata["detector"] == "ISS"
-    assert registry.get("descriptor", "FPFH").metadata["detector"] is None
+    assert registry.get("descriptor", "SFPFH").detector == "ISS"
+    assert registry.get("descriptor", "FPFH").detector is None
 
 
 def test_discovered_through_the_entry_point():

@@ -101,8 +101,8 @@ def test_conforms(name):
 
 def test_sparse_setting_describes_hk1_points():
     registry, _ = _registry()
-    assert registry.get("descriptor", "SWKS").metadata["detector"] == "HK1"
-    assert registry.get("descriptor", "WKS").metadata["detector"] is None
+    assert registry.get("descriptor", "SWKS").detector == "HK1"
+    assert registry.get("descriptor", "WKS").detector is None
 
 
 def test_discovered_through_the_entry_point():

@@ -167,14 +167,8 @@ def metric_identity(spec: MetricSpec, registry: "Registry") -> dict[str, Any]:
 
 
 def method_name(spec: MethodSpec, registry: "Registry") -> str:
-    """The method a setting belongs to: the registered name with the same factory and no preset."""
-    info = registry.get(spec.kind, spec.name)
-    if not info.preset:
-        return info.name
-    for other in registry.infos(spec.kind):
-        if other.factory is info.factory and not other.preset:
-            return other.name
-    return getattr(info.factory, "__name__", info.name)
+    """The registered method a setting belongs to (``harris3d`` for ``H1``; a method's own name for itself)."""
+    return registry.get(spec.kind, spec.name).method
 
 
 def applies(metric: Any, kind: str) -> bool:

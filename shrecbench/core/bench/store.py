@@ -45,6 +45,10 @@ COLUMNS = [
 ]
 """Columns of the tidy results table, in order."""
 
+TEXT_COLUMNS = {c: str for c in ("shape", "null", "class", "kind", "method", "setting", "detector", "metric", "status",
+                                  "error", "version", "distribution", "params", "metric_params", "metric_version")}
+"""Columns read back as text whatever they look like (a version ``1`` stays ``"1"``)."""
+
 REQUIRED = {"format", "key", "shape", "null", "class", "strength", "kind", "method", "setting", "status"}
 """Fields every stored unit record has (a file without them is corrupt, hence a miss)."""
 
@@ -283,7 +287,7 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         if path.suffix == ".parquet":
             frame = pd.read_parquet(path)
         else:
-            frame = pd.read_csv(path, keep_default_na=False, na_values={
+            frame = pd.read_csv(path, keep_default_na=False, dtype=TEXT_COLUMNS, na_values={
                 "value": ["", "nan", "NaN"], "seconds": [""], "n_points": [""], "n_points_null": [""]})
     except OSError:
         raise

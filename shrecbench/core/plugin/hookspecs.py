@@ -6,24 +6,19 @@ A plugin is a module (or any object) that implements some of these hooks, decora
     [project.entry-points.shrecbench]
     my_method = "my_package.plugin"
 
-Each hook receives a ``register`` callable; call it once per name you provide::
+Each hook receives a ``register`` callable (only the arguments a hook implementation declares
+are passed, so a hookspec can gain arguments later); call it once per method you provide::
 
     @shrecbench.hookimpl
     def shrecbench_register_detectors(register):
-        register("my-detector", MyDetector, summary="...", params=[Param(...)])
+        register("my-detector", MyDetector, summary="...", version="1", params=[Param(...)],
+                 presets={"MD1": {"count": 50}})
 
-``register(name, factory, *, summary, params=(), preset=None, version=None, **metadata)``:
-
-* ``name``: how users address it (``--detector NAME``); unique across all plugins.
-* ``factory``: called as ``factory(**params)`` with validated parameters; returns an object
-  satisfying the kind's protocol (:mod:`shrecbench.core.plugin.protocols`).
-* ``summary``: one line for ``shrecbench list``.
-* ``params``: the :class:`~shrecbench.core.plugin.params.Param` declarations the factory accepts.
-* ``preset``: parameter values that define this named setting (e.g. ``H1`` is ``harris3d`` with
-  a preset); they replace the declared defaults and can still be overridden by the user.
-* ``version``: the method's own version (defaults to its distribution's version).
-* metadata: for descriptors, ``detector=NAME`` names the detector whose points a sparse
-  descriptor describes by default; leave it out (or ``None``) for a dense descriptor.
+``register`` takes explicit keywords, typed per kind (see
+:mod:`shrecbench.core.plugin.registration`): ``name``, ``factory``, ``summary``, ``version``,
+``params``, ``presets`` for every kind; ``detector`` for descriptors; ``title``, ``order``,
+``carries`` for transformations; ``scores``, ``higher_is_better``, ``ranks``, ``display``,
+``needs`` for metrics. An unknown keyword is an error naming the plugin and the keyword.
 """
 
 from __future__ import annotations
@@ -38,7 +33,7 @@ hookimpl = pluggy.HookimplMarker(PROJECT)
 
 @hookspec
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
-    """Register feature detectors: ``register(name, factory, summary=..., params=...)``.
+    """Register feature detectors: ``register(name, factory, summary=..., version=..., params=..., presets=...)``.
 
     A detector's ``detect(mesh, ctx)`` returns the vertex indices of the feature points.
     """
@@ -46,7 +41,7 @@ def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
 
 @hookspec
 def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
-    """Register descriptors: ``register(name, factory, summary=..., params=..., detector=...)``.
+    """Register descriptors: ``register(name, factory, summary=..., version=..., params=..., detector=...)``.
 
     A descriptor's ``describe(mesh, ctx, vertices)`` returns ``(k, d)`` floats; ``detector``
     names the detector whose points it describes by default, ``None`` for a dense descriptor.
@@ -55,7 +50,7 @@ def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
 
 @hookspec
 def shrecbench_register_transformations(register):  # type: ignore[no-untyped-def]
-    """Register transformation classes: ``register(name, factory, summary=..., params=...)``.
+    """Register transformation classes: ``register(name, factory, summary=..., version=..., title=..., order=...)``.
 
     A transformation's ``apply(null, strength, rng, ctx, poses)`` returns a
     :class:`~shrecbench.core.plugin.protocols.TransformedShape`.
@@ -64,7 +59,7 @@ def shrecbench_register_transformations(register):  # type: ignore[no-untyped-de
 
 @hookspec
 def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
-    """Register metrics: ``register(name, factory, summary=..., params=...)``.
+    """Register metrics: ``register(name, factory, summary=..., version=..., scores=..., higher_is_better=...)``.
 
     A metric's ``compute(pair, null_output, shape_output)`` returns ``{name: value, ...}``;
     its ``applies_to`` is ``"detector"`` or ``"descriptor"``.

@@ -144,6 +144,14 @@ class Metric(Protocol):
     def compute(self, pair: ShapePair, null_output: MethodOutput, shape_output: MethodOutput) -> dict[str, float]: ...
 
 
+PAIR_FACTS: dict[str, type] = {"scale": float}
+"""Facts of a :class:`ShapePair` besides its shapes and ground truth, with their types.
+
+A transformation registers the ones its output's ``info`` carries (``carries={"scale": float}``)
+and a metric the ones it reads (``needs=("scale",)``); a shape whose class does not carry a fact
+gets the neutral value (``scale`` 1).
+"""
+
 KINDS = ("detector", "descriptor", "transformation", "metric")
 """The kinds of plugin."""
 

@@ -16,7 +16,7 @@ import importlib
 import importlib.metadata as metadata
 import traceback
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -24,8 +24,15 @@ import pluggy
 
 from shrecbench.core.plugin import hookspecs
 from shrecbench.core.errors import PluginError
-from shrecbench.core.plugin.params import Param, ParamSpec
+from shrecbench.core.plugin.params import ParamSpec
 from shrecbench.core.plugin.protocols import KINDS, PROTOCOLS
+from shrecbench.core.plugin.registration import (
+    DescriptorFacts,
+    MetricFacts,
+    Registrar,
+    Registration,
+    TransformationFacts,
+)
 
 ENTRY_POINT_GROUP = "shrecbench"
 
@@ -39,7 +46,7 @@ _HOOKS = {
 
 @dataclass(frozen=True)
 class PluginInfo:
-    """One registered name: a method (or setting), its parameters and where it comes from."""
+    """One registered name: a method or one of its presets, its parameters, facts and origin."""
 
     kind: str
     name: str
@@ -50,21 +57,28 @@ class PluginInfo:
     distribution: str
     distribution_version: str
     version: str
+    """The algorithm's version, as registered (what stored results are keyed on)."""
     module: str
-    metadata: Mapping[str, Any] = field(default_factory=dict)
+    method: str = ""
+    """The registered method this name belongs to (itself for a method, its method for a preset)."""
+    facts: DescriptorFacts | TransformationFacts | MetricFacts | None = None
 
     @property
     def label(self) -> str:
         return f"{self.kind} {self.name!r}"
 
     @property
+    def is_preset(self) -> bool:
+        return self.name != self.method
+
+    @property
     def detector(self) -> str | None:
         """For a descriptor: the detector whose points it describes by default (None if dense)."""
-        return self.metadata.get("detector")
+        return self.facts.detector if isinstance(self.facts, DescriptorFacts) else None
 
     @property
     def dense(self) -> bool:
-        return self.kind == "descriptor" and self.metadata.get("detector") is None
+        return self.kind == "descriptor" and self.detector is None
 
     def defaults(self) -> dict[str, Any]:
         """Declared defaults with this setting's preset applied."""
@@ -81,14 +95,21 @@ class PluginInfo:
     def describe(self) -> dict[str, Any]:
         """A JSON-able description (for ``shrecbench list --json``)."""
         defaults = self.defaults()
+        facts: dict[str, Any] = {}
+        if self.facts is not None:
+            facts = {k: v for k, v in asdict(self.facts).items()}
+            if isinstance(self.facts, TransformationFacts):
+                facts["carries"] = {k: t.__name__ for k, t in self.facts.carries.items()}
         return {
             "kind": self.kind,
             "name": self.name,
+            "method": self.method,
             "summary": self.summary,
             "distribution": self.distribution,
             "distribution_version": self.distribution_version,
             "version": self.version,
             "module": self.module,
+            "preset": dict(self.preset),
             "params": [
                 {
                     "name": p.name,
@@ -99,7 +120,7 @@ class PluginInfo:
                 }
                 for p in self.params.params
             ],
-            **({"detector": self.detector} if self.kind == "descriptor" else {}),
+            **facts,
         }
 
 
@@ -151,7 +172,9 @@ class Registry:
     def add_plugin(self, plugin: Any, name: str, distribution: str = "(local)", version: str = "0") -> bool:
         """Register a plugin object (a module with hook implementations) and collect what it provides.
 
-        Returns whether it loaded; a failure is recorded in :attr:`failures`.
+        Each hook implementation is called with the arguments it declares (pluggy's rule), so a
+        hookspec can gain an argument later without breaking older plugins. Returns whether it
+        loaded; a failure is recorded in :attr:`failures`.
         """
         if isinstance(plugin, str):
             plugin = importlib.import_module(plugin)
@@ -165,9 +188,11 @@ class Registry:
         try:
             for kind, hook_name in _HOOKS.items():
                 hook = getattr(self.pm.hook, hook_name)
+                register = Registrar(kind, self._stage(staged, distribution, version, module), module)
+                arguments = {"register": register}
                 for impl in hook.get_hookimpls():
                     if impl.plugin is plugin:
-                        impl.function(register=self._registrar(kind, staged, distribution, version, module))
+                        impl.function(**{arg: arguments[arg] for arg in impl.argnames})
         except Exception as exc:
             self.pm.unregister(plugin)
             self.failures.append(
@@ -185,38 +210,15 @@ class Registry:
         self.loaded.append((name, distribution, version))
         return True
 
-    def _registrar(
-        self, kind: str, staged: list[PluginInfo], distribution: str, dist_version: str, module: str
-    ) -> Callable[..., None]:
-        def register(
-            name: str,
-            factory: Callable[..., Any],
-            *,
-            summary: str,
-            params: Iterable[Param] | ParamSpec = (),
-            preset: Mapping[str, Any] | None = None,
-            version: str | None = None,
-            **meta: Any,
-        ) -> None:
-            if not isinstance(name, str) or not name or any(c.isspace() for c in name):
-                raise PluginError(f"{kind} name must be a non-empty word, got {name!r}")
-            if not callable(factory):
-                raise PluginError(f"{kind} {name!r}: factory is not callable")
-            spec = ParamSpec.of(params)
-            preset = dict(preset or {})
-            unknown = set(preset) - set(spec.names)
-            if unknown:
-                raise PluginError(f"{kind} {name!r}: preset sets undeclared parameters {sorted(unknown)}")
-            if kind == "descriptor":
-                meta.setdefault("detector", None)
-            info = PluginInfo(
-                kind, name, factory, summary, spec, preset, distribution, dist_version,
-                version or dist_version, module, dict(meta),
-            )
-            spec.resolve(preset, info.label)  # a preset must itself be valid
-            staged.append(info)
+    @staticmethod
+    def _stage(staged: list[PluginInfo], distribution: str, dist_version: str, module: str) -> Callable[[Registration], None]:
+        def sink(r: Registration) -> None:
+            if any(i.kind == r.kind and i.name == r.name for i in staged):
+                raise PluginError(f"{r.kind} {r.name!r} ({module}) is registered twice")
+            staged.append(PluginInfo(r.kind, r.name, r.factory, r.summary, r.params, dict(r.preset), distribution,
+                                     dist_version, r.version, module, r.method, r.facts))
 
-        return register
+        return sink
 
     # -- queries --------------------------------------------------------------------------------
 
@@ -254,6 +256,9 @@ class Registry:
         obj = info.create(params)
         if not isinstance(obj, PROTOCOLS[kind]):
             raise PluginError(f"{info.label} from {info.distribution} does not implement the {kind} protocol")
+        if isinstance(info.facts, MetricFacts) and obj.applies_to != info.facts.scores:
+            raise PluginError(f"{info.label} from {info.distribution} is registered as scoring {info.facts.scores}s "
+                              f"but its applies_to is {obj.applies_to!r}")
         return obj
 
     @staticmethod

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shrecbench.core import Key, Mesh, Param, ShapeContext, hookimpl
+from shrecbench.core import Key, Mesh, Param, Preset, ShapeContext, hookimpl
 
 from . import kernels
 
@@ -161,9 +161,13 @@ SETTINGS = {
 """The SHREC'10 settings as presets of ``harris3d`` (choices and reasons: docs/methods/harris3d.md)."""
 
 
+VERSION = "1"
+"""The algorithm's version: bump it when the detected points change (stored results are then recomputed)."""
+
+
 @hookimpl
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
     register("harris3d", Harris3D, summary="3D Harris operator on local quadric fits (Sipiran & Bustos 2010)",
-             params=PARAMS)
-    for name, (summary, preset) in SETTINGS.items():
-        register(name, Harris3D, summary=f"Harris 3D, SHREC'10 setting: {summary}", params=PARAMS, preset=preset)
+             version=VERSION, params=PARAMS,
+             presets={name: Preset(preset, summary=f"Harris 3D, SHREC'10 setting: {summary}")
+                      for name, (summary, preset) in SETTINGS.items()})

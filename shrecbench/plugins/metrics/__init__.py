@@ -12,12 +12,21 @@ from .repeatability import BALLS, RADIUS_UNITS, Repeatability
 __all__ = ["DescriptorDistance", "DescriptorMatching", "Repeatability"]
 
 
+VERSION = "1"
+"""The metrics' version: bump it when their values change (stored results are then recomputed)."""
+
+
 @hookimpl
 def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
     register(
         "repeatability",
         Repeatability,
         summary="(rep(Y,X) + rep(X,Y)) / 2: share of features with a feature of the other shape within a geodesic ball of radius R",
+        version=VERSION,
+        scores="detector",
+        higher_is_better=True,
+        display="percent",
+        needs=("scale",),
         params=[
             Param("radius", float, 5.0, "ball radius R, in TOSCA units (the paper's R = 5; see radius_unit and docs/units.md)",
                   low=0.0, low_open=True),
@@ -33,10 +42,16 @@ def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
         "descriptor-distance",
         DescriptorDistance,
         summary="mean normalized L2 distance ||f(y) - g(x)|| / (||f(y)|| + ||g(x)||) at corresponding points",
+        version=VERSION,
+        scores="descriptor",
+        higher_is_better=False,
     )
     register(
         "descriptor-matching",
         DescriptorMatching,
         summary="area under the precision-recall curve of nearest-neighbour matching over the ratio d1/d2, correct within R (SHOT's protocol)",
+        version=VERSION,
+        scores="descriptor",
+        higher_is_better=True,
         params=MATCHING_PARAMS,
     )

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from shrecbench.core import Mesh, Param, ShapeContext, hookimpl
+from shrecbench.core import Mesh, Param, Preset, ShapeContext, hookimpl
 
 from . import kernels
 from .keys import InhibitedSaliency, ScaleMaps
@@ -88,21 +88,24 @@ class SalientPointDetector:
         return kernels.non_maximum_suppression(saliency, adjacency, self.threshold, self.neighbourhood)
 
 
+VERSION = "1"
+"""The algorithm's version: bump it when the detected points change (stored results are then recomputed)."""
+
+COUNTS = {"SP1": 88, "SP2": 205, "SP3": 409}
+"""The average number of points the SHREC'10 paper reports for each setting."""
+
+
 @hookimpl
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
     register(
         "salient",
         SalientPointDetector,
         summary="salient points (Castellani et al. 2008): multi-scale DoG saliency, inhibition, maxima",
+        version=VERSION,
         params=PARAMS,
+        presets={
+            name: Preset(preset, summary=f"salient points, threshold {preset['threshold']:g} of the maximum "
+                                         f"(SHREC'10 {name}: {COUNTS[name]} points on average)")
+            for name, preset in PRESETS.items()
+        },
     )
-    counts = {"SP1": 88, "SP2": 205, "SP3": 409}
-    for name, preset in PRESETS.items():
-        register(
-            name,
-            SalientPointDetector,
-            summary=f"salient points, threshold {preset['threshold']:g} of the maximum "
-            f"(SHREC'10 {name}: {counts[name]} points on average)",
-            params=PARAMS,
-            preset=preset,
-        )

@@ -105,12 +105,17 @@ class SpinImageDescriptor:
         return images
 
 
+VERSION = "1"
+"""The algorithm's version: bump it when the descriptors change (stored results are then recomputed)."""
+
+
 @hookimpl
 def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
     register(
         "SI",
         SpinImageDescriptor,
         summary="spin images (Johnson & Hebert 1999), 15x15 bins with bilinear binning",
+        version=VERSION,
         params=PARAMS,
         detector="SP1",
     )

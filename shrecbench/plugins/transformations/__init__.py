@@ -1,6 +1,6 @@
 """The nine transformation classes of SHREC'10 (section 2 of the paper), one module each.
 
-Each class is registered under its name in :data:`shrecbench.core.bench.dataset.CLASSES`; its
+Each class is registered under its name with its title and place in the tables; its
 ``apply(null, strength, rng, ctx, poses)`` returns the transformed mesh with its ground truth
 both ways. The numerical work is in :mod:`.kernels`; the choices where the paper is silent are
 documented in ``docs/transformations.md``.
@@ -16,19 +16,21 @@ VERSION = "1.1"
 """Version of the transformation algorithms; recorded in every data set's manifest."""
 
 CLASSES = {
-    "isometry": (isometry.Isometry, isometry),
-    "topology": (topology.Topology, topology),
-    "holes": (holes.Holes, holes),
-    "microholes": (microholes.MicroHoles, microholes),
-    "scale": (scale.Scale, scale),
-    "localscale": (localscale.LocalScale, localscale),
-    "sampling": (sampling.Sampling, sampling),
-    "noise": (noise.Noise, noise),
-    "shotnoise": (shotnoise.ShotNoise, shotnoise),
+    "isometry": (isometry.Isometry, isometry, "Isometry", {}),
+    "topology": (topology.Topology, topology, "Topology", {"welded_vertices": list}),
+    "holes": (holes.Holes, holes, "Holes", {}),
+    "microholes": (microholes.MicroHoles, microholes, "Micro holes", {}),
+    "scale": (scale.Scale, scale, "Scale", {"scale": float}),
+    "localscale": (localscale.LocalScale, localscale, "Local scale", {}),
+    "sampling": (sampling.Sampling, sampling, "Sampling", {}),
+    "noise": (noise.Noise, noise, "Noise", {}),
+    "shotnoise": (shotnoise.ShotNoise, shotnoise, "Shot noise", {}),
 }
+"""Name: (factory, module, title, typed facts of its output), in the order of the paper's tables."""
 
 
 @hookimpl
 def shrecbench_register_transformations(register):  # type: ignore[no-untyped-def]
-    for name, (factory, module) in CLASSES.items():
-        register(name, factory, summary=module.SUMMARY, params=module.PARAMS, version=VERSION)
+    for order, (name, (factory, module, title, carries)) in enumerate(CLASSES.items(), 1):
+        register(name, factory, summary=module.SUMMARY, params=module.PARAMS, version=VERSION,
+                 title=title, order=order, carries=carries)

@@ -27,6 +27,7 @@ def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
         "curvature-extrema",
         CurvatureExtrema,
         summary="strongest local maxima of |mean curvature| (an example plugin)",
+        version="1",
         params=[
             Param("count", int, 50, "at most this many points", low=1),
             Param("rings", int, 2, "size of the neighbourhood a maximum must dominate, in rings", low=1, high=10),

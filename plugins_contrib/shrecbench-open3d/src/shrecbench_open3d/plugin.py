@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from shrecbench.core import Key, Mesh, Param, ShapeContext, hookimpl
+from shrecbench.core import Key, Mesh, Param, Preset, ShapeContext, hookimpl
 
 from . import kernels
 
@@ -84,13 +84,12 @@ class FPFHDescriptor:
 
 @hookimpl
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
-    register("ISS", ISSDetector, params=ISS_PARAMS,
+    register("ISS", ISSDetector, params=ISS_PARAMS, version="1",
              summary="intrinsic shape signature keypoints (Zhong 2009, open3d): radii 6 and 4 x a 0.75-TOSCA-unit resolution")
 
 
 @hookimpl
 def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
-    register("FPFH", FPFHDescriptor, params=FPFH_PARAMS,
-             summary="dense fast point feature histograms (Rusu 2009, open3d), 33 bins, radius 5 x 0.75 TOSCA units")
-    register("SFPFH", FPFHDescriptor, params=FPFH_PARAMS, detector="ISS",
-             summary="sparse FPFH on ISS's points, the FPFH settings")
+    register("FPFH", FPFHDescriptor, params=FPFH_PARAMS, version="1",
+             summary="dense fast point feature histograms (Rusu 2009, open3d), 33 bins, radius 5 x 0.75 TOSCA units",
+             presets={"SFPFH": Preset({}, detector="ISS", summary="sparse FPFH on ISS's points, the FPFH settings")})

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from shrecbench.core import LAPLACIANS, Mesh, Param, ShapeContext, hookimpl
+from shrecbench.core import LAPLACIANS, Mesh, Param, Preset, ShapeContext, hookimpl
 
 from . import kernels
 
@@ -56,7 +56,7 @@ class WaveKernelSignature:
 
 @hookimpl
 def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
-    register("WKS", WaveKernelSignature, params=PARAMS,
-             summary="dense wave kernel signature (Aubry et al. 2011): 100 log-energies, sigma = 6 increments, K = 300")
-    register("SWKS", WaveKernelSignature, params=PARAMS, detector="HK1",
-             summary="sparse wave kernel signature on HK1's points (as SHK1), the WKS settings")
+    register("WKS", WaveKernelSignature, params=PARAMS, version="1",
+             summary="dense wave kernel signature (Aubry et al. 2011): 100 log-energies, sigma = 6 increments, K = 300",
+             presets={"SWKS": Preset({}, detector="HK1",
+                                     summary="sparse wave kernel signature on HK1's points (as SHK1), the WKS settings")})

@@ -1,0 +1,342 @@
+"""The ``register`` contract: one typed, explicit signature per kind of plugin, checked on every call.
+
+Each registration hook receives a :class:`Registrar` for its kind and calls it once per method::
+
+    register("harris3d", Harris3D, summary="...", version="1", params=PARAMS,
+             presets={"H1": {"delta": 0.01}, "H2": Preset({"rings": 2}, summary="fixed 2-rings")})
+
+Keywords common to every kind (:func:`detector_signature`): ``name``, ``factory``, ``summary``,
+``version``, ``params``, ``presets``. Descriptors add ``detector``; transformations ``title``,
+``order`` and ``carries``; metrics ``scores``, ``higher_is_better``, ``ranks``, ``display`` and
+``needs``. A keyword that is not in the kind's signature, a missing required one or a value of the
+wrong type is a :class:`~shrecbench.core.errors.PluginError` naming the plugin and the keyword.
+The factory must accept the declared parameters (checked with :func:`inspect.signature`; a
+factory taking ``**kwargs`` accepts all) and must not require an undeclared one.
+"""
+
+from __future__ import annotations
+
+import difflib
+import inspect
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from shrecbench.core.errors import ParameterError, PluginError
+from shrecbench.core.plugin.params import Param, ParamSpec
+from shrecbench.core.plugin.protocols import PAIR_FACTS
+
+DISPLAYS = ("percent", "plain")
+"""How a metric's ranked value is shown: ``percent`` (times 100) or ``plain`` (as computed)."""
+
+SCORED_KINDS = ("detector", "descriptor")
+"""The kinds of method a metric can score."""
+
+CARRIED_TYPES = (float, int, str, bool, list)
+"""Types a transformation may declare for a fact of its output's ``info``."""
+
+DEFAULT_ORDER = 1000
+"""Where a transformation class without an ``order`` sorts (after any class that declares one)."""
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named setting of a method: parameter values, its own summary, and (descriptors) its detector.
+
+    ``detector`` ``None`` keeps the method's; a plain mapping given as a preset means
+    ``Preset(values)``.
+    """
+
+    values: Mapping[str, Any] = field(default_factory=dict)
+    summary: str = ""
+    detector: str | None = None
+
+
+@dataclass(frozen=True)
+class DescriptorFacts:
+    """What a descriptor registers besides the common keywords."""
+
+    detector: str | None
+    """The detector whose points it describes by default; ``None`` for a dense descriptor."""
+
+
+@dataclass(frozen=True)
+class TransformationFacts:
+    """What a transformation class registers besides the common keywords."""
+
+    title: str
+    """Its row title in tables and reports (e.g. ``Micro holes``)."""
+    order: int
+    """Its place among the classes in data sets, tables and reports (ascending, then by name)."""
+    carries: Mapping[str, type]
+    """Keys of its output's ``info`` that hold typed facts; those named in
+    :data:`~shrecbench.core.plugin.protocols.PAIR_FACTS` fill the :class:`ShapePair` a metric sees."""
+
+
+@dataclass(frozen=True)
+class MetricFacts:
+    """What a metric registers besides the common keywords."""
+
+    scores: str
+    """The kind of method it scores: ``detector`` or ``descriptor``."""
+    ranks: str
+    """Its main value: the key of ``compute``'s result that tables rank by."""
+    higher_is_better: bool
+    display: str
+    """``percent`` or ``plain``: how the ranked value is shown."""
+    needs: tuple[str, ...]
+    """Facts of the pair it reads (names of :data:`PAIR_FACTS`)."""
+
+
+ParamsArg = Iterable[Param] | ParamSpec
+PresetsArg = Mapping[str, Mapping[str, Any] | Preset] | None
+
+
+def detector_signature(
+    name: str,
+    factory: Callable[..., Any],
+    *,
+    summary: str,
+    version: str,
+    params: ParamsArg = (),
+    presets: PresetsArg = None,
+) -> None:
+    """``register`` for detectors (and the keywords common to every kind).
+
+    ``name``: how users address the method (``--detector NAME``). ``factory``: called as
+    ``factory(**params)``. ``summary``: one line for ``shrecbench list``. ``version``: the
+    algorithm's version; bump it whenever the method's output changes (stored results of the old
+    version are then recomputed). ``params``: the declared parameters. ``presets``: named settings
+    of this method (``{"H1": {...}}``), each registered as a name of its own.
+    """
+
+
+def descriptor_signature(
+    name: str,
+    factory: Callable[..., Any],
+    *,
+    summary: str,
+    version: str,
+    params: ParamsArg = (),
+    presets: PresetsArg = None,
+    detector: str | None = None,
+) -> None:
+    """``register`` for descriptors: ``detector`` names the detector whose points it describes by
+    default (a preset may name another); ``None`` for a dense descriptor."""
+
+
+def transformation_signature(
+    name: str,
+    factory: Callable[..., Any],
+    *,
+    summary: str,
+    version: str,
+    params: ParamsArg = (),
+    presets: PresetsArg = None,
+    title: str | None = None,
+    order: int = DEFAULT_ORDER,
+    carries: Mapping[str, type] | None = None,
+) -> None:
+    """``register`` for transformation classes: ``title`` (default: the name) and ``order`` place
+    the class in tables and reports; ``carries`` maps keys of the output's ``info`` to their types
+    (``{"scale": float}``: the shape's known global scale, given to the metrics as ``pair.scale``)."""
+
+
+def metric_signature(
+    name: str,
+    factory: Callable[..., Any],
+    *,
+    summary: str,
+    version: str,
+    scores: Literal["detector", "descriptor"],
+    higher_is_better: bool,
+    params: ParamsArg = (),
+    presets: PresetsArg = None,
+    ranks: str | None = None,
+    display: Literal["percent", "plain"] = "plain",
+    needs: Iterable[str] = (),
+) -> None:
+    """``register`` for metrics: ``scores`` the kind of method it scores; ``ranks`` the key of its
+    result that tables rank by (default: the metric's name); ``higher_is_better``; ``display``
+    ``percent`` or ``plain``; ``needs`` the pair facts it reads (e.g. ``("scale",)``)."""
+
+
+SIGNATURES: dict[str, Callable[..., None]] = {
+    "detector": detector_signature,
+    "descriptor": descriptor_signature,
+    "transformation": transformation_signature,
+    "metric": metric_signature,
+}
+"""The ``register`` signature of each kind (what :class:`Registrar` accepts)."""
+
+
+@dataclass(frozen=True)
+class Registration:
+    """One name a ``register`` call produced: the method itself or one of its presets."""
+
+    kind: str
+    name: str
+    method: str
+    factory: Callable[..., Any]
+    summary: str
+    version: str
+    params: ParamSpec
+    preset: Mapping[str, Any]
+    facts: DescriptorFacts | TransformationFacts | MetricFacts | None
+
+
+class Registrar:
+    """The ``register`` callable a hook receives: binds each call to its kind's signature, checks it,
+    and hands the resulting :class:`Registration` objects to ``sink``."""
+
+    def __init__(self, kind: str, sink: Callable[[Registration], None], where: str = ""):
+        self.kind, self.sink, self.where = kind, sink, where
+        self.__signature__ = inspect.signature(SIGNATURES[kind])
+        self.__doc__ = SIGNATURES[kind].__doc__
+
+    def __call__(self, *args: Any, **kwargs: Any) -> None:
+        name = args[0] if args else kwargs.get("name", "?")
+        label = f"{self.kind} {name!r}" + (f" ({self.where})" if self.where else "")
+        try:
+            bound = self.__signature__.bind(*args, **kwargs)
+        except TypeError as exc:
+            raise PluginError(self._explain(label, kwargs, len(args), exc)) from None
+        bound.apply_defaults()
+        for registration in build(self.kind, label, **bound.arguments):
+            self.sink(registration)
+
+    def _explain(self, label: str, kwargs: Mapping[str, Any], given: int, exc: TypeError) -> str:
+        known = list(self.__signature__.parameters)
+        unknown = [k for k in kwargs if k not in known]
+        if unknown:
+            close = difflib.get_close_matches(unknown[0], known, n=1, cutoff=0.6)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            return (f"{label}: register() has no keyword {unknown[0]!r}{hint} "
+                    f"(a {self.kind} takes: {', '.join(known)})")
+        required = [p.name for p in self.__signature__.parameters.values() if p.default is inspect.Parameter.empty]
+        missing = [p for i, p in enumerate(required) if p not in kwargs and i >= given]
+        if missing:
+            return f"{label}: register() needs the keyword {missing[0]!r} (a {self.kind} takes: {', '.join(known)})"
+        return f"{label}: register() {exc}"
+
+
+def _fail(label: str, message: str) -> PluginError:
+    return PluginError(f"{label}: {message}")
+
+
+def _word(value: Any, label: str, what: str) -> str:
+    if not isinstance(value, str) or not value or any(c.isspace() for c in value) or ":" in value or "@" in value \
+            or "," in value:
+        raise _fail(label, f"{what} must be a non-empty word without spaces, ':', '@' or ','; got {value!r}")
+    return value
+
+
+def _text(value: Any, label: str, keyword: str) -> str:
+    if not isinstance(value, str):
+        raise _fail(label, f"{keyword!r} must be a string; got {value!r}")
+    return value
+
+
+def check_factory(label: str, factory: Callable[..., Any], spec: ParamSpec) -> None:
+    """Raise :class:`PluginError` unless ``factory(**declared)`` can be called (signature check only)."""
+    if not callable(factory):
+        raise _fail(label, f"factory {factory!r} is not callable")
+    try:
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):  # a builtin without a signature: nothing to check
+        return
+    parameters = list(signature.parameters.values())
+    named = {p.name for p in parameters if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
+    if not any(p.kind is p.VAR_KEYWORD for p in parameters):
+        unknown = [n for n in spec.names if n not in named]
+        if unknown:
+            raise _fail(label, f"its factory {getattr(factory, '__qualname__', factory)!r} does not accept the "
+                               f"declared parameter {unknown[0]!r} (it takes: {', '.join(sorted(named)) or 'none'})")
+    required = [p.name for p in parameters if p.default is p.empty
+                and p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL) and p.name not in spec.names]
+    if required:
+        raise _fail(label, f"its factory {getattr(factory, '__qualname__', factory)!r} requires {required[0]!r}, "
+                           "which is not a declared parameter")
+
+
+def _facts(kind: str, label: str, name: str, extra: dict[str, Any]) -> Any:
+    if kind == "descriptor":
+        detector = extra["detector"]
+        return DescriptorFacts(None if detector is None else _word(detector, label, "'detector'"))
+    if kind == "transformation":
+        title = name if extra["title"] is None else _text(extra["title"], label, "title")
+        order = extra["order"]
+        if not isinstance(order, int) or isinstance(order, bool):
+            raise _fail(label, f"'order' must be an int; got {order!r}")
+        carries = dict(extra["carries"] or {})
+        for key, kind_of in carries.items():
+            if not isinstance(key, str) or kind_of not in CARRIED_TYPES:
+                raise _fail(label, f"'carries' maps info keys to one of float, int, str, bool, list; got {key!r}: {kind_of!r}")
+            if key in PAIR_FACTS and kind_of is not PAIR_FACTS[key]:
+                raise _fail(label, f"the pair fact {key!r} is a {PAIR_FACTS[key].__name__}, not {kind_of.__name__}")
+        return TransformationFacts(title, order, carries)
+    if kind == "metric":
+        if extra["scores"] not in SCORED_KINDS:
+            raise _fail(label, f"'scores' must be one of {', '.join(SCORED_KINDS)}; got {extra['scores']!r}")
+        if not isinstance(extra["higher_is_better"], bool):
+            raise _fail(label, f"'higher_is_better' must be True or False; got {extra['higher_is_better']!r}")
+        if extra["display"] not in DISPLAYS:
+            raise _fail(label, f"'display' must be one of {', '.join(DISPLAYS)}; got {extra['display']!r}")
+        ranks = name if extra["ranks"] is None else _text(extra["ranks"], label, "ranks")
+        needs = (extra["needs"],) if isinstance(extra["needs"], str) else tuple(extra["needs"])
+        unknown = [n for n in needs if n not in PAIR_FACTS]
+        if unknown:
+            raise _fail(label, f"'needs' names {unknown[0]!r}, not a pair fact (known: {', '.join(PAIR_FACTS)})")
+        return MetricFacts(extra["scores"], ranks, extra["higher_is_better"], extra["display"], needs)
+    return None
+
+
+def build(
+    kind: str,
+    label: str,
+    name: str,
+    factory: Callable[..., Any],
+    summary: str,
+    version: str,
+    params: ParamsArg = (),
+    presets: PresetsArg = None,
+    **extra: Any,
+) -> list[Registration]:
+    """The checked registrations of one ``register`` call: the method, then each preset."""
+    name = _word(name, label, "the name")
+    summary = _text(summary, label, "summary")
+    if not isinstance(version, str) or not version.strip():
+        raise _fail(label, f"'version' must be a non-empty string such as '1' (the algorithm's version); got {version!r}")
+    try:
+        spec = ParamSpec.of(params)
+    except TypeError as exc:
+        raise _fail(label, f"'params': {exc}") from None
+    check_factory(label, factory, spec)
+    facts = _facts(kind, label, name, extra)
+    registrations = [Registration(kind, name, name, factory, summary, version, spec, {}, facts)]
+    if presets is not None and not isinstance(presets, Mapping):
+        raise _fail(label, f"'presets' must map setting names to parameter values; got {presets!r}")
+    for setting, preset in (presets or {}).items():
+        if not isinstance(preset, Preset):
+            if not isinstance(preset, Mapping):
+                raise _fail(label, f"preset {setting!r} must be a mapping of parameter values or a Preset; got {preset!r}")
+            preset = Preset(dict(preset))
+        _word(setting, label, "a preset name")
+        if setting == name:
+            raise _fail(label, f"a preset cannot be named like its method ({setting!r})")
+        values = dict(preset.values)
+        unknown = sorted(set(values) - set(spec.names))
+        if unknown:
+            raise _fail(label, f"preset {setting!r} sets undeclared parameters {unknown}")
+        try:
+            spec.resolve(values, f"{kind} {setting!r}")
+        except ParameterError as exc:
+            raise _fail(label, f"preset {setting!r}: {exc}") from None
+        own = facts
+        if preset.detector is not None:
+            if kind != "descriptor":
+                raise _fail(label, f"preset {setting!r}: only a descriptor's preset names a detector")
+            own = DescriptorFacts(_word(preset.detector, label, "a preset's detector"))
+        registrations.append(Registration(kind, setting, name, factory, _text(preset.summary, label, "a preset's summary")
+                                          or summary, version, spec, values, own))
+    return registrations
