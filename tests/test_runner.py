@@ -25,6 +25,7 @@ from shrecbench.testing import icosphere
 
 PLUGIN = textwrap.dedent('''
     """Test plugins: a deterministic detector that can sleep or fail, and coordinates as a descriptor."""
+    import os
     import time
 
     import numpy as np
@@ -53,7 +54,7 @@ PLUGIN = textwrap.dedent('''
 
     @hookimpl
     def shrecbench_register_detectors(register):
-        register("every", Every, version="1", summary="every step-th vertex", params=[
+        register("every", Every, version=os.environ.get("SBTEST_EVERY_VERSION", "1"), summary="every step-th vertex", params=[
             Param("step", int, 7, "step", low=1),
             Param("delay", float, 0.0, "seconds to sleep in detect", low=0.0),
             Param("fail_on", str, "", "raise on meshes whose name contains this"),
@@ -301,3 +302,43 @@ def test_a_directory_of_plain_meshes_is_generated_into_a_data_set(tmp_path):
     frame = pd.read_csv(out / "results.csv")
     assert sorted(set(frame["shape"])) == ["ball.noise.1", "ball.noise.2", "ball.scale.1", "ball.scale.2"]
     assert "random:count=10" in result.output
+
+
+def unit_files(out: Path) -> dict[Path, tuple[bytes, int]]:
+    return {p: (p.read_bytes(), p.stat().st_mtime_ns) for p in (out / "units").glob("*/*.json")}
+
+
+def test_resume_keys_on_the_algorithm_version_not_the_package_version(tmp_path, plugin, monkeypatch):
+    import importlib.metadata as metadata
+
+    import shrecbench
+    import sbtestplug
+
+    data = sphere_dataset(tmp_path / "data")
+    out = tmp_path / "out"
+    run = dict(data=data, out=out, plugins=["sbtestplug"], progress=False, isolate=False, resume=True)
+    first = evaluate(["every", "random:count=20"], **run)
+    before = unit_files(out)
+    assert len(before) == 2 * 6 and set(first["version"]) == {"1"}
+    assert set(first["shrecbench_version"]) == {shrecbench.__version__}
+
+    # a new release of shrecbench and of every distribution: nothing is recomputed
+    monkeypatch.setattr(shrecbench, "__version__", "99.0.0")
+    monkeypatch.setattr(metadata.Distribution, "version", property(lambda self: "99.0.0"))
+    calls = len(sbtestplug.CALLS)
+    again = evaluate(["every", "random:count=20"], **run)
+    assert unit_files(out) == before and len(sbtestplug.CALLS) == calls
+    pd.testing.assert_frame_equal(again, first)  # the stored units, with the versions they were computed with
+
+    # a new version of one method: its units only are recomputed, the other method's files stay
+    monkeypatch.setenv("SBTEST_EVERY_VERSION", "2")
+    bumped = evaluate(["every", "random:count=20"], **run)
+    after = unit_files(out)
+    assert {p: after[p] for p in before} == before  # no stored unit rewritten (the old every units are stale)
+    new = [p for p in after if p not in before]
+    assert len(new) == 6 and all(p.name.startswith("every-") for p in new)
+    assert len(sbtestplug.CALLS) == calls + 1 + 6  # the null shape once, then the six transformed shapes
+    assert set(bumped.loc[bumped["setting"] == "every", "version"]) == {"2"}
+    assert set(bumped.loc[bumped["setting"] == "every", "shrecbench_version"]) == {"99.0.0"}
+    random_rows = bumped[bumped["setting"] == "random:count=20"].reset_index(drop=True)
+    pd.testing.assert_frame_equal(random_rows, first[first["setting"] == "random:count=20"].reset_index(drop=True))

@@ -166,9 +166,27 @@ def metric_identity(spec: MetricSpec, registry: "Registry") -> dict[str, Any]:
     return {"name": spec.name, "params": info.resolve(dict(spec.params)), "version": info.version}
 
 
-def method_name(spec: MethodSpec, registry: "Registry") -> str:
-    """The registered method a setting belongs to (``harris3d`` for ``H1``; a method's own name for itself)."""
-    return registry.get(spec.kind, spec.name).method
+def unit_record(entry: "ShapeEntry", spec: MethodSpec, key: str, registry: "Registry",
+                identity: dict[str, Any] | None = None, status: str = "ok", error: str = "") -> dict[str, Any]:
+    """A (shape, setting) unit's record before scoring: what ran, which versions, on which shape.
+
+    ``version`` is the method's algorithm version (what the unit key depends on); the plugin's
+    distribution version and the shrecbench version are recorded beside it, not keyed on.
+    """
+    from shrecbench import __version__
+    from shrecbench.core.bench.store import FORMAT
+
+    identity = identity or method_identity(spec, registry)
+    info = registry.get(spec.kind, spec.name)
+    return {
+        "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
+        "strength": entry.strength, "kind": spec.kind, "method": info.method,
+        "setting": spec.label, "detector": spec.detector.label if spec.detector else "",
+        "version": identity["version"], "distribution": identity["distribution"],
+        "distribution_version": info.distribution_version, "shrecbench_version": __version__,
+        "params": identity["params"], "status": status, "error": error, "n_points": None, "n_points_null": None,
+        "points": None, "metrics": {},
+    }
 
 
 def applies(metric: Any, kind: str) -> bool:
@@ -329,7 +347,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.executors import limited_threads
     from shrecbench.core.plugin.protocols import ShapePair
-    from shrecbench.core.bench.store import FORMAT, ResultsStore
+    from shrecbench.core.bench.store import ResultsStore
 
     config = job.config
     records: list[dict[str, Any]] = []
@@ -359,14 +377,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             start = time.perf_counter()
             identity = method_identity(spec, registry)
             applicable = [(m, metric, mid) for m, metric, mid in metrics if applies(metric, spec.kind)]
-            record: dict[str, Any] = {
-                "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
-                "strength": entry.strength, "kind": spec.kind, "method": method_name(spec, registry),
-                "setting": spec.label, "detector": spec.detector.label if spec.detector else "",
-                "version": identity["version"], "distribution": identity["distribution"],
-                "params": identity["params"], "status": "ok", "error": "", "n_points": None, "n_points_null": None,
-                "points": None, "metrics": {},
-            }
+            record = unit_record(entry, spec, key, registry, identity)
             try:
                 if load_error:
                     raise RuntimeError(load_error)

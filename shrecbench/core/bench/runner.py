@@ -329,20 +329,15 @@ def _shape_crashed(job: ShapeJob, plan_: Plan, exc: WorkerDied) -> tuple[list[di
 
 def _failure_record(job: ShapeJob, plan_: Plan, spec: MethodSpec, key: str, error: str) -> dict[str, Any]:
     """The record of a unit that failed outside the job's own error handling (NaN for each of its metrics)."""
-    from shrecbench.core.bench.jobs import _metrics, applies, method_name
+    from shrecbench.core.bench.jobs import _metrics, applies, unit_record
 
     registry = build_registry(job.config.plugins)
     metrics = {m.name: {"params": mid["params"], "version": mid["version"], "values": {m.name: float("nan")}}
                for m, metric, mid in _metrics(job.config, registry) if applies(metric, spec.kind)}
     entry = next(s for s in plan_.dataset.shapes if s.id == job.shape)
-    identity = method_identity(spec, registry)
-    return {
-        "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
-        "strength": entry.strength, "kind": spec.kind, "method": method_name(spec, registry),
-        "setting": spec.label, "detector": spec.detector.label if spec.detector else "",
-        "version": identity["version"], "distribution": identity["distribution"], "params": identity["params"],
-        "status": "failed", "error": error, "metrics": metrics, "seconds": None,
-    }
+    record = unit_record(entry, spec, key, registry, status="failed", error=error)
+    record.update(metrics=metrics, seconds=None)
+    return record
 
 
 def _record_job_failure(job: ShapeJob, plan_: Plan, exc: BaseException) -> list[dict[str, Any]]:
@@ -443,6 +438,8 @@ def evaluate(
     """
     import sys
 
+    from shrecbench import __version__
+
     if jobs < 1:
         raise ParameterError(f"jobs must be at least 1; got {jobs}")
     if unit_timeout is not None and unit_timeout < 0:
@@ -479,6 +476,8 @@ def evaluate(
         the_plan = plan(registry, config, dataset, classes, strengths, nulls, retry_failed)
         run = {
             "format": FORMAT, "dataset": str(root), "methods": [s.label for s in specs],
+            "shrecbench_version": __version__,
+            "plugins": [{"plugin": p, "distribution": d, "version": v} for p, d, v in registry.loaded],
             "metrics": [metric_identity(m, registry) for m in metric_list],
             "selection": {"classes": classes, "strengths": strengths, "nulls": nulls},
             "results": f"results.{results_format}", "units": len(the_plan.units),

@@ -12,7 +12,9 @@
 Every file is written atomically, so a killed run leaves only complete units, and ``--resume``
 recomputes exactly the units that have no file. A unit's key is a digest of everything that
 determines it (shape and null hashes, the method's and metrics' names, resolved parameters and
-versions), so changing any of them recomputes instead of reusing a stale result.
+the algorithm versions they register), so changing any of them recomputes instead of reusing a
+stale result; a new release of shrecbench or of a plugin's distribution does not (those versions
+are recorded in each unit, not keyed on).
 """
 
 from __future__ import annotations
@@ -41,12 +43,16 @@ FORMAT = 1
 COLUMNS = [
     "shape", "null", "class", "strength", "kind", "method", "setting", "detector", "metric", "value",
     "n_points", "n_points_null", "status", "error", "seconds", "version", "distribution", "params",
-    "metric_params", "metric_version",
+    "metric_params", "metric_version", "distribution_version", "shrecbench_version",
 ]
-"""Columns of the tidy results table, in order."""
+"""Columns of the tidy results table, in order (``version``: the method's algorithm version)."""
+
+OPTIONAL = ("distribution_version", "shrecbench_version")
+"""Columns a table written before they existed may lack (read back as empty)."""
 
 TEXT_COLUMNS = {c: str for c in ("shape", "null", "class", "kind", "method", "setting", "detector", "metric", "status",
-                                  "error", "version", "distribution", "params", "metric_params", "metric_version")}
+                                  "error", "version", "distribution", "params", "metric_params", "metric_version",
+                                  *OPTIONAL)}
 """Columns read back as text whatever they look like (a version ``1`` stays ``"1"``)."""
 
 REQUIRED = {"format", "key", "shape", "null", "class", "strength", "kind", "method", "setting", "status"}
@@ -255,6 +261,7 @@ def records_to_frame(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
             "n_points": r.get("n_points"), "n_points_null": r.get("n_points_null"), "status": r["status"],
             "error": r.get("error", ""), "seconds": r.get("seconds"), "version": r.get("version", ""),
             "distribution": r.get("distribution", ""), "params": json.dumps(r.get("params", {}), sort_keys=True),
+            "distribution_version": r.get("distribution_version", ""), "shrecbench_version": r.get("shrecbench_version", ""),
         }
         for metric in r.get("metrics", {}).values():
             for name, value in metric["values"].items():
@@ -293,6 +300,9 @@ def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
         raise
     except Exception as exc:  # noqa: BLE001 - pandas/pyarrow raise many kinds
         raise ResultsTableError(f"{path}: not a results table ({_first_line(exc)})") from None
+    for column in OPTIONAL:
+        if column not in frame.columns:
+            frame[column] = ""
     missing = [c for c in COLUMNS if c not in frame.columns]
     if missing:
         raise ResultsTableError(f"{path}: not a shrecbench results table (no column {', '.join(missing[:4])}"
