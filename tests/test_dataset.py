@@ -10,10 +10,13 @@ from click.testing import CliRunner
 
 from shrecbench.cli import main
 from shrecbench.core import Mesh, Param, Registry, hookimpl, read_mesh, write_mesh
-from shrecbench.core.bench.dataset import CLASSES, Dataset, shape_seed
+from shrecbench.core.bench.dataset import Dataset, shape_seed
 from shrecbench.core.bench.default_data import default_dataset, default_null_shapes
 from shrecbench.core.bench.generate import find_null_shapes, generate_dataset, natural_key
 from shrecbench.core.geometry.validate import inspect_mesh
+
+CLASSES = ("isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
+"""The built-in transformation classes, in the order they register (the paper's)."""
 
 
 @pytest.fixture(scope="module")

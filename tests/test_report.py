@@ -14,10 +14,14 @@ from click.testing import CliRunner
 
 from shrecbench.cli import main
 from shrecbench.core import Correspondence, Mesh
-from shrecbench.core.bench.dataset import CLASSES, DatasetWriter
+from shrecbench.core.bench.dataset import DatasetWriter
 from shrecbench.core.bench.report import tables
 from shrecbench.core.bench.report.html import build_report
 from shrecbench.testing import icosphere
+
+CLASSES = ("isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
+"""The built-in transformation classes, in the order they register (the paper's)."""
+METRIC = {"detector": "repeatability", "descriptor": "descriptor-distance"}
 
 # Table 1 of the paper (HK1), column "1": one value per class, and its Average row
 TABLE1_COLUMN1 = [98.08, 97.44, 91.48, 98.08, 99.36, 98.08, 97.05, 95.30, 98.08]
@@ -26,7 +30,7 @@ TABLE1_AVERAGE1 = 96.99
 
 def frame_of(values: dict, setting: str = "A", kind: str = "detector", nulls=("n1",), points: int = 10) -> pd.DataFrame:
     """A tidy frame with ``values[(class, strength)]`` (one per null, or a list with one per null)."""
-    metric = tables.MAIN_METRIC[kind]
+    metric = METRIC[kind]
     rows = []
     for (klass, strength), value in values.items():
         per_null = value if isinstance(value, (list, tuple)) else [value] * len(nulls)

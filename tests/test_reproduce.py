@@ -14,13 +14,17 @@ from click.testing import CliRunner
 
 from shrecbench.cli import main
 from shrecbench.core.bench import paper
-from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
 from shrecbench.core.bench.report import compare as comparing
-from shrecbench.core.bench.report.tables import AVERAGE, MAIN_METRIC, STRENGTH_COLUMNS
+from shrecbench.core.bench.report.tables import AVERAGE, STRENGTH_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "reference"
 LAST = STRENGTH_COLUMNS[-1]
+
+CLASSES = ("isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
+"""The built-in transformation classes, in the order they register (the paper's)."""
+CLASS_TITLES = dict(zip(CLASSES, ("Isometry", "Topology", "Holes", "Micro holes", "Scale", "Local scale", "Sampling",
+                                  "Noise", "Shot noise")))
 
 
 # -- the published values --------------------------------------------------------------------------
@@ -98,7 +102,7 @@ def frame_from_tables(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
                 value = s * cumulative[s - 1] - (s - 1) * (cumulative[s - 2] if s > 1 else 0.0)
                 records.append({"shape": f"x-{klass}-{s}", "null": "x", "class": klass, "strength": s,
                                 "kind": setting.kind, "method": name, "setting": setting.spec, "detector": "",
-                                "metric": MAIN_METRIC[setting.kind], "value": value / scale, "status": "ok",
+                                "metric": setting.metric, "value": value / scale, "status": "ok",
                                 "n_points": 10})
     return pd.DataFrame.from_records(records)
 
@@ -200,7 +204,7 @@ def test_gap_notes_are_included_and_missing_ones_marked(tmp_path):
 # -- the command --------------------------------------------------------------------------------
 
 def _independent_cell(results: pd.DataFrame, setting: str, klass: str, strength: int) -> float:
-    rows = results[(results["setting"] == setting) & (results["metric"] == MAIN_METRIC[paper.BY_NAME[setting].kind])
+    rows = results[(results["setting"] == setting) & (results["metric"] == paper.BY_NAME[setting].metric)
                    & (results["class"] == klass) & (results["strength"] <= strength)]
     scale = 100.0 if paper.BY_NAME[setting].kind == "detector" else 1.0
     return float(pd.to_numeric(rows["value"]).mean() * scale)

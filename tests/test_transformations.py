@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from shrecbench.core import Mesh, ShapeContext, default_registry, read_mesh
-from shrecbench.core.bench.dataset import CLASSES
 from shrecbench.core.bench.default_data import default_null_shapes
 from shrecbench.core.geometry.basic import face_areas, unique_edges
 from shrecbench.core.geometry.validate import inspect_mesh, nonmanifold_edges
@@ -14,6 +13,9 @@ from shrecbench.plugins.transformations import kernels
 from shrecbench.testing import icosphere
 
 IDENTITY_CLASSES = ("isometry", "scale", "localscale", "noise", "shotnoise")
+
+CLASSES = ("isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
+"""The built-in transformation classes, in the order they register (the paper's)."""
 
 
 def transform(klass, mesh, strength, seed=0, ctx=None, poses=(), **params):

@@ -7,12 +7,8 @@ from pathlib import Path
 
 import click
 
-from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
 from shrecbench.core.errors import DatasetError
 from shrecbench.core.plugin.params import parse_assignments
-
-FIGURE_ORDER = ("isometry", "topology", "sampling", "localscale", "scale", "holes", "microholes", "noise", "shotnoise")
-"""Left to right as in the paper's Figure 1."""
 
 
 def _split(values: tuple[str, ...]) -> list[str]:
@@ -26,7 +22,7 @@ def _class_params(items: tuple[str, ...]) -> dict[str, dict[str, str]]:
     for key, value in parse_assignments(list(items), "class parameter").items():
         klass, dot, name = key.partition(".")
         if not dot or not name:
-            raise DatasetError(f"a class parameter is given as CLASS.NAME=VALUE (e.g. holes.radius=0.05); got {key!r}")
+            raise DatasetError(f"a class parameter is given as CLASS.NAME=VALUE (e.g. CLASS.radius=0.05); got {key!r}")
         params[klass][name] = value
     return dict(params)
 
@@ -40,14 +36,15 @@ def dataset_group() -> None:
 @click.argument("null_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
 @click.argument("out_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--classes", "--class", "classes", multiple=True, metavar="NAMES",
-              help=f"Transformation classes, repeatable or comma-separated (default: all nine: {', '.join(CLASSES)}).")
+              help="Transformation classes, repeatable or comma-separated (default: every registered one; "
+                   "see 'shrecbench list transformations').")
 @click.option("--strengths", "--strength", "strengths", multiple=True, metavar="LIST",
               help="Strengths 1-5, repeatable or comma-separated (default: all).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the whole data set.")
 @click.option("--null", "nulls", multiple=True, metavar="NAME",
               help="Use only these null shapes (repeatable or comma-separated); in its group of poses each is the null shape.")
 @click.option("-p", "--param", "params", multiple=True, metavar="CLASS.NAME=VALUE",
-              help="Override a transformation parameter, e.g. -p holes.radius=0.05 (see 'shrecbench list').")
+              help="Override a transformation parameter, e.g. -p CLASS.radius=0.05 (see 'shrecbench list transformations').")
 @click.option("-j", "--jobs", type=click.IntRange(1), default=1, show_default=True, help="Worker processes.")
 @click.option("--force", is_flag=True, help="Regenerate shapes that are already complete.")
 @click.option("-q", "--quiet", is_flag=True, help="Print only the summary.")
@@ -57,7 +54,7 @@ def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], st
 
     Meshes of NULL_DIR with the same vertex count and set of triangles are poses of one shape; the
     one whose name sorts first (michael1 before michael2 before michael11) is the null shape and
-    the others are used by the isometry class. A re-run skips shapes already complete.
+    the others are handed to the transformations as its poses. A re-run skips shapes already complete.
     """
     from shrecbench.core.bench.generate import generate_dataset
 
@@ -92,13 +89,17 @@ def generate_command(null_dir: Path, out_dir: Path, classes: tuple[str, ...], st
               help="PNG file (default: <null>-strength<S>.png in the current directory).")
 @click.option("--azimuth", type=float, default=None, help="Camera azimuth in degrees (default: chosen from the shape).")
 def show_command(data_dir: Path | None, null: str | None, strength: int, out: Path | None, azimuth: float | None) -> None:
-    """Render a null shape and its nine transformations at one strength side by side (the paper's Figure 1).
+    """Render a null shape and its transformed shapes at one strength side by side (the paper's Figure 1).
 
-    DATA_DIR defaults to the embedded default data set. Welded vertices of the topology class are
-    marked in red.
+    DATA_DIR defaults to the embedded default data set. Classes come in the order of the paper's
+    Figure 1, then any other registered class; a scalar fact a class carries (see 'shrecbench list
+    transformations') is shown in its title, and a list of vertices it carries is marked in red.
     """
+    from shrecbench.core.bench import paper
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.report.render import render_shapes
+    from shrecbench.core.bench.vocabulary import default_vocabulary
+    from shrecbench.core.plugin.registry import default_registry
 
     if data_dir is None:
         from shrecbench.core.bench.default_data import default_dataset
@@ -109,19 +110,23 @@ def show_command(data_dir: Path | None, null: str | None, strength: int, out: Pa
         raise DatasetError(f"{data_dir}: the data set has no null shapes")
     null = null or sorted(dataset.nulls)[0]
     null_mesh = dataset.load_null(null)
+    vocab = default_vocabulary()
+    figure = [c.name for c in sorted(paper.CLASSES, key=lambda c: c.figure)]
+    classes = list(dict.fromkeys([*figure, *vocab.ordered({s.klass for s in dataset.shapes})]))
+    registry = default_registry()
+    carried = {info.name: getattr(info.facts, "carries", {}) for info in registry.infos("transformation")}
     meshes, titles, points = [null_mesh], [f"Null ({null})"], [None]
-    for klass in FIGURE_ORDER:
+    for klass in classes:
         entries = dataset.select(classes=[klass], strengths=[strength], nulls=[null])
         if not entries:
             continue
         entry = entries[0]
         meshes.append(dataset.load_shape(entry))
-        title = f"{CLASS_TITLES[klass]} {strength}"
-        if klass == "scale":
-            title += f" (x{entry.info.get('scale', '?')})"
-        titles.append(title)
-        welded = entry.info.get("welded_vertices") if klass == "topology" else None
-        points.append(welded if welded else None)
+        facts = carried.get(klass, {})
+        shown = [f"{key} {entry.info[key]}" for key, kind in facts.items() if kind is not list and key in entry.info]
+        titles.append(f"{vocab.title(klass)} {strength}" + (f" ({', '.join(shown)})" if shown else ""))
+        marked = [v for key, kind in facts.items() if kind is list for v in entry.info.get(key) or []]
+        points.append(marked or None)
     if len(meshes) == 1:
         raise DatasetError(f"{data_dir}: no transformed shapes of {null} at strength {strength}")
     out = out or Path(f"{null}-strength{strength}.png")

@@ -9,10 +9,10 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
 
 @click.command("evaluate")
 @click.option("-d", "--detector", "detectors", multiple=True, metavar="NAME[:K=V,...]",
-              help="A detector setting to evaluate (repeatable, or comma-separated), e.g. H1 or fps:count=50.")
+              help="A detector setting to evaluate (repeatable, or comma-separated), e.g. NAME or NAME:count=50.")
 @click.option("-D", "--descriptor", "descriptors", multiple=True, metavar="NAME[:K=V,...][@DETECTOR]",
               help="A descriptor setting to evaluate (repeatable); a sparse one runs on its registered detector's "
-                   "points unless @DETECTOR is given, e.g. SI@fps:count=50.")
+                   "points unless @DETECTOR is given, e.g. NAME@DETECTOR:count=50.")
 @click.option("--data", type=click.Path(file_okay=False), default=None,
               help="A generated data set directory, or a directory of meshes to generate one from "
                    "[default: the embedded data set].")
@@ -21,18 +21,9 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
 @click.option("-j", "--jobs", default=1, show_default=True, type=click.IntRange(1), help="Worker processes.")
 @click.option("--unit-timeout", default=DEFAULT_UNIT_TIMEOUT, show_default=True, type=click.FloatRange(0),
               help="Seconds one (shape, method) unit may run before it is stopped and recorded as failed (0: no limit).")
-@click.option("--radius", type=click.FloatRange(0, min_open=True), default=None,
-              help="Repeatability ball radius R in TOSCA units (sqrt(area)/140 of the null shape each) "
-                   "[default: 5, as the paper]; see --radius-unit.")
-@click.option("--radius-unit", type=click.Choice(["tosca", "absolute"]), default=None,
-              help="Unit of --radius: TOSCA units, sqrt(area)/140 of the null shape (default), or the null shape's "
-                   "own units (docs/units.md).")
-@click.option("--radius-fraction", type=click.FloatRange(0, 1, min_open=True), default=None,
-              help="Give R as this fraction of the null shape's geodesic diameter instead.")
-@click.option("--ball", type=click.Choice(["null", "shape"]), default=None,
-              help="Where rep(X,Y) measures its balls: on the null shape through the ground truth (default), "
-                   "or on the transformed shape with R times its known scale.")
-@click.option("--metric", "metrics", multiple=True, help="Only these metrics (repeatable or comma-separated) [default: all registered].")
+@click.option("-m", "--metric", "metrics", multiple=True, metavar="NAME[:K=V,...]",
+              help="Only these metrics, each with its settings (repeatable, or comma-separated), e.g. "
+                   "NAME:K=V,K2=V2 to change its parameters (see 'shrecbench list metrics') [default: all registered].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out: keep every finished result, compute the rest.")
 @click.option("--retry-failed", is_flag=True, help="With --resume, also recompute the units that failed.")
 @click.option("--class", "--classes", "classes", multiple=True, help="Only shapes of these transformation classes (repeatable or comma-separated).")
@@ -44,17 +35,18 @@ from shrecbench.core.bench.executors import DEFAULT_UNIT_TIMEOUT
               help="Format of the results table.")
 @click.option("--no-cache", is_flag=True, help="Keep no disk cache of the null shapes' geodesic fields.")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radius, radius_unit, radius_fraction, ball, metrics,  # type: ignore[no-untyped-def]
+def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, metrics,  # type: ignore[no-untyped-def]
                      resume, retry_failed, classes, strengths, nulls, plugins, results_format, no_cache, no_progress) -> None:
-    """Evaluate detectors (repeatability) and descriptors (descriptor distance) over a data set.
+    """Evaluate detectors and descriptors over a data set with the registered metrics.
 
     Exit status: 0 when every unit passed, 1 when any failed (each is a row naming shape, setting
     and error), 2 on an input or output error, 130 when interrupted (Ctrl-C or SIGTERM).
     """
     import signal
 
-    from shrecbench.core.bench.report.tables import MAIN_METRIC, average_points, failures, paper_table
+    from shrecbench.core.bench.report.tables import average_points, failures, paper_table
     from shrecbench.core.bench.runner import Interrupted, evaluate
+    from shrecbench.core.bench.vocabulary import of_run
 
     from .options import sigterm_as_interrupt, split_ints, split_settings, split_values
 
@@ -62,8 +54,7 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
     try:
         frame = evaluate(
             detectors=split_settings(detectors), descriptors=split_settings(descriptors), data=data, out=out,
-            jobs=jobs, radius=radius, radius_unit=radius_unit, radius_fraction=radius_fraction, ball=ball,
-            metrics=split_values(metrics) or None, resume=resume, retry_failed=retry_failed,
+            jobs=jobs, metrics=split_settings(metrics) or None, resume=resume, retry_failed=retry_failed,
             classes=split_values(classes) or None, strengths=split_ints(strengths, "strength", 1, 5) or None,
             nulls=split_values(nulls) or None, plugins=split_values(plugins), cache=not no_cache,
             results_format=results_format, progress=not no_progress, unit_timeout=unit_timeout or None,
@@ -75,13 +66,15 @@ def evaluate_command(detectors, descriptors, data, out, jobs, unit_timeout, radi
         signal.signal(signal.SIGTERM, previous)
     from shrecbench.core.bench.store import ResultsStore
 
-    this_run = set((ResultsStore(out).read_run() or {}).get("methods", []))
+    run = ResultsStore(out).read_run() or {}
+    this_run = set(run.get("methods", []))
+    vocab = of_run(run)
     click.secho(f"{'setting':<28} {'metric':<20} {'average':>8} {'points':>7} {'failed':>7}", bold=True)
     total_failed = total_units = 0
     for setting in dict.fromkeys(frame["setting"]):
         rows = frame[frame["setting"] == setting]
-        metric = MAIN_METRIC[rows["kind"].iloc[0]]
-        average = paper_table(frame, setting, metric).loc["Average"].iloc[-1]
+        metric = vocab.main_metric(rows["kind"].iloc[0], set(rows["metric"]))
+        average = paper_table(frame, setting, metric, vocab).loc["Average"].iloc[-1]
         points = average_points(frame, setting)
         shown = f"{average:8.2f}" if average == average else "       -"
         count = f"{points:7.0f}" if points == points else "      -"

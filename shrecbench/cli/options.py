@@ -32,9 +32,9 @@ def split_ints(values: Iterable[str], what: str, low: int, high: int) -> list[in
 def split_settings(values: Iterable[str]) -> list[str]:
     """Method settings from repeatable, comma-separated values.
 
-    A comma also separates a setting's parameters (``fps:count=50,seed=1``), so an item holding
-    ``=`` but no ``:``/``@`` before it continues the previous setting: ``"H1,fps:count=50,seed=1,SI"``
-    is ``["H1", "fps:count=50,seed=1", "SI"]``.
+    A comma also separates a setting's parameters (``NAME:count=50,seed=1``), so an item holding
+    ``=`` but no ``:``/``@`` before it continues the previous setting: ``"A,B:count=50,seed=1,C"``
+    is ``["A", "B:count=50,seed=1", "C"]``.
     """
     settings: list[str] = []
     for value in values:

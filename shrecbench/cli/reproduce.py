@@ -7,6 +7,8 @@ import shlex
 import click
 from click.core import ParameterSource
 
+from shrecbench.core.bench import paper
+
 
 def _split(values: tuple[str, ...]) -> list[str]:
     return [item.strip() for value in values for item in value.split(",") if item.strip()]
@@ -36,7 +38,7 @@ def _command_line(ctx: click.Context) -> str:
               help="Output directory: dataset/, results/, report/, comparison.{md,csv,json}, reproduce.json.")
 @click.option("-j", "--jobs", default=1, show_default=True, type=click.IntRange(1), help="Worker processes.")
 @click.option("--settings", "settings", multiple=True, metavar="NAMES",
-              help="Only these of the paper's 14 settings, comma-separated (e.g. H1,DHK1) [default: all].")
+              help=f"Only these of the paper's 14 settings, comma-separated ({', '.join(paper.names())}) [default: all].")
 @click.option("--nulls", "nulls", multiple=True, metavar="NAMES",
               help="Only these null shapes, comma-separated (e.g. michael1) [default: all in the data].")
 @click.option("--doc", type=click.Path(dir_okay=False), default=None,

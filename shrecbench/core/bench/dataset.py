@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -39,18 +40,8 @@ if TYPE_CHECKING:
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
 
-CLASSES = (
-    "isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise",
-)
-"""The nine transformation classes of SHREC'10, in the order of the paper's tables."""
-
-CLASS_TITLES = {
-    "isometry": "Isometry", "topology": "Topology", "holes": "Holes", "microholes": "Micro holes",
-    "scale": "Scale", "localscale": "Local scale", "sampling": "Sampling", "noise": "Noise",
-    "shotnoise": "Shot noise",
-}
-
 STRENGTHS = (1, 2, 3, 4, 5)
+"""The strengths of every transformation class (the benchmark's columns)."""
 
 
 def shape_seed(seed: int, null: str, klass: str, strength: int) -> int:
@@ -215,8 +206,11 @@ class Dataset:
 class DatasetWriter:
     """Writes a data set shape by shape; the manifest is rewritten atomically after each shape."""
 
-    def __init__(self, root: str | os.PathLike[str], seed: int, generator: dict[str, Any]):
+    def __init__(self, root: str | os.PathLike[str], seed: int, generator: dict[str, Any],
+                 class_order: Sequence[str] = ()):
         self.root = Path(root)
+        self.class_order = {c: i for i, c in enumerate(class_order)}
+        """Where each class's shapes sort in the manifest (its registered order); others after, by name."""
         self.root.mkdir(parents=True, exist_ok=True)
         self.manifest: dict[str, Any] = {"format": FORMAT_VERSION, "seed": int(seed), "generator": generator,
                                          "nulls": [], "shapes": []}
@@ -288,8 +282,9 @@ class DatasetWriter:
 
     def _write_manifest(self) -> None:
         self.manifest["nulls"].sort(key=lambda n: n["name"])
-        order = {c: i for i, c in enumerate(CLASSES)}
-        self.manifest["shapes"].sort(key=lambda s: (s["null"], order.get(s["class"], 99), s["class"], s["strength"]))
+        order = self.class_order
+        self.manifest["shapes"].sort(key=lambda s: (s["null"], order.get(s["class"], len(order)), s["class"],
+                                                    s["strength"]))
         text = json.dumps(self.manifest, indent=1, sort_keys=True) + "\n"
         atomic_write_bytes(self.root / MANIFEST, text.encode())
 

@@ -7,7 +7,7 @@ Its null shapes are two sample meshes that the ``pymeshlab`` package installs (u
   its vertices (44 and 2903) sit at the same position but belong to different triangles; they
   are left as they are (merging them would make a non-manifold vertex).
 * ``bunny`` from ``bunny10k_textured.obj`` (5,051 vertices): one component, two-manifold, but with
-  5 holes in its base (109 boundary edges), as the scanned Stanford bunny has. They are closed
+  5 openings in its base (109 boundary edges), as the scanned Stanford bunny has. They are closed
   with pymeshlab's ``meshing_close_holes`` (new triangles only, no new vertex: still 5,051).
 
 Both are turned from y-up to z-up (as TOSCA, so they render upright), centred on the origin and
@@ -15,8 +15,8 @@ scaled so that their bounding-box diagonal is 200 units, the size of a TOSCA sha
 234), so that the paper's ball radius R = 5 means the same on them. Each is checked after repair:
 one component, no boundary, no edge shared by more than two faces.
 
-:func:`default_dataset` generates the nine classes at strengths 1-5 from them (seed 0) on first
-use into ``$SHRECBENCH_CACHE/default-data-v<VERSION>`` (default cache ``~/.cache/shrecbench``),
+:func:`default_dataset` generates every registered transformation class at strengths 1-5 from
+them (seed 0) on first use into ``$SHRECBENCH_CACHE/default-data-v<VERSION>`` (default cache ``~/.cache/shrecbench``),
 under a file lock, and afterwards returns the cached directory at once, as long as every shape
 in it was made by the installed version of its class with its current default parameters (else
 the stale shapes are regenerated). A generation that was interrupted is resumed.
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from shrecbench.core.bench.dataset import CLASSES, MANIFEST, STRENGTHS
+from shrecbench.core.bench.dataset import MANIFEST, STRENGTHS
 from shrecbench.core.errors import DatasetError
 from shrecbench.core.geometry.io import read_mesh, write_mesh
 from shrecbench.core.geometry.mesh import Mesh
@@ -81,12 +81,12 @@ def close_holes(mesh: Mesh) -> Mesh:
     current = meshset.current_mesh()
     vertices = current.vertex_matrix().astype(np.float64)
     if vertices.shape != mesh.vertices.shape or not np.array_equal(vertices, mesh.vertices):
-        raise DatasetError(f"{mesh.name}: closing its holes changed its vertices")
+        raise DatasetError(f"{mesh.name}: closing its boundary loops changed its vertices")
     return Mesh.from_arrays(vertices, current.face_matrix().astype(np.int64), name=mesh.name)
 
 
 def normalize(mesh: Mesh, diagonal: float = DIAGONAL) -> Mesh:
-    """Turn y-up into z-up (a rotation: x, y, z -> x, -z, y), centre the bounding box, scale its diagonal."""
+    """Turn y-up into z-up (a rotation: x, y, z -> x, -z, y), centre the bounding box, resize its diagonal."""
     v = mesh.vertices
     v = np.column_stack([v[:, 0], -v[:, 2], v[:, 1]])
     v = v - 0.5 * (v.min(axis=0) + v.max(axis=0))
@@ -162,16 +162,13 @@ def _is_complete(dataset: Path) -> bool:
     shapes = manifest.get("shapes", [])
     if not manifest.get("complete") or manifest.get("seed") != SEED:
         return False
-    if len(shapes) != len(SAMPLES) * len(CLASSES) * len(STRENGTHS):
-        return False
     from shrecbench.core.bench.dataset import _jsonable
     from shrecbench.core.plugin.registry import default_registry
 
-    registry = default_registry()
-    current = {}
-    for klass in CLASSES:
-        info = registry.get("transformation", klass)
-        current[klass] = (info.version, _jsonable(info.resolve({})))
+    classes = default_registry().ordered("transformation")
+    if len(shapes) != len(SAMPLES) * len(classes) * len(STRENGTHS):
+        return False
+    current = {info.name: (info.version, _jsonable(info.resolve({}))) for info in classes}
     return all((s["plugin"].get("version"), s["params"]) == current.get(s["class"]) for s in shapes)
 
 

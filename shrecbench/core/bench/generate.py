@@ -7,9 +7,9 @@ through :class:`~shrecbench.core.bench.dataset.DatasetWriter` (layout in :mod:`s
 * **Null shapes and poses.** Meshes with the same vertex count and the same *set* of triangles
   (order and orientation aside) are poses of one shape. In each such group the null shape is
   the one whose name sorts first in natural order (``michael1`` before ``michael2`` before
-  ``michael11``), unless ``nulls`` names it; the others are its poses, handed to the isometry
-  class in natural order. A mesh without poses is a null shape of its own.
-* **Seeds.** Shape ``(null, class, strength)`` gets ``np.random.default_rng(shape_seed(seed,
+  ``michael11``), unless ``nulls`` names it; the others are its poses, handed to every
+  transformation in natural order (``poses``). A mesh without poses is a null shape of its own.
+* **Seeds.** Shape ``(null, class, strength)`` gets ``numpy.random.default_rng(shape_seed(seed,
   null, class, strength))``: the same seed gives byte-identical files, whatever the order,
   the number of workers or the subset generated.
 * **Re-runs.** A shape already in the manifest with the same seed, null shape, plugin version
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from shrecbench.core.geometry.context import ShapeContext
-from shrecbench.core.bench.dataset import CLASSES, STRENGTHS, DatasetWriter, ShapeEntry, file_matches, _jsonable, shape_seed, write_shape_files
+from shrecbench.core.bench.dataset import STRENGTHS, DatasetWriter, ShapeEntry, file_matches, _jsonable, shape_seed, write_shape_files
 from shrecbench.core.errors import DatasetError, ShrecbenchError
 from shrecbench.core.geometry.io import is_mesh_file, read_mesh
 from shrecbench.core.geometry.mesh import Mesh
@@ -292,7 +292,7 @@ def generate_dataset(
 ) -> GenerationReport:
     """Generate the data set of the null shapes in ``null_dir`` into ``out_dir``; see the module docstring.
 
-    ``classes`` default to all nine, ``strengths`` to 1-5. ``params`` maps a class to parameter
+    ``classes`` default to every registered transformation class, ``strengths`` to 1-5. ``params`` maps a class to parameter
     overrides. ``jobs > 1`` runs (null shape, class) tasks in that many worker processes (each
     limited to one BLAS thread). ``force`` regenerates shapes that are already complete.
     """
@@ -300,7 +300,8 @@ def generate_dataset(
 
     started = time.perf_counter()
     registry = registry or default_registry()
-    classes = tuple(classes or CLASSES)
+    order = [info.name for info in registry.ordered("transformation")]
+    classes = tuple(classes or order)
     strengths = tuple(sorted(set(int(s) for s in (strengths or STRENGTHS))))
     bad = [s for s in strengths if s not in STRENGTHS]
     if bad:
@@ -322,7 +323,7 @@ def generate_dataset(
     shapes = group_null_shapes(meshes, nulls)
     from shrecbench import __version__
 
-    writer = DatasetWriter(out_dir, seed, {"program": "shrecbench", "version": __version__})
+    writer = DatasetWriter(out_dir, seed, {"program": "shrecbench", "version": __version__}, order)
     tasks: list[_Task] = []
     for null in shapes:
         mesh = meshes[null.path]

@@ -40,6 +40,20 @@ def digest(value: Any) -> str:
     return hashlib.sha1(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()
 
 
+def parse_setting(kind: str, text: str) -> tuple[str, dict[str, str]]:
+    """``NAME[:KEY=VALUE,...]`` -> ``(NAME, {KEY: VALUE})``, the syntax of method and metric settings."""
+    name, _, rest = text.strip().partition(":")
+    params: dict[str, str] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"parameters of {name!r} must be given as KEY=VALUE; got {item!r}.")
+        params[key.strip()] = value.strip()
+    if not name.strip():
+        raise ParameterError(f"a {kind} setting needs a name; got {text!r}")
+    return name.strip(), params
+
+
 @dataclass(frozen=True)
 class MethodSpec:
     """One detector or descriptor setting to evaluate: a registered name with parameter overrides.
@@ -69,16 +83,8 @@ class MethodSpec:
                 raise ParameterError(f"only a descriptor takes '@DETECTOR'; got {text!r}")
             text, _, det = text.partition("@")
             detector = cls.parse("detector", det)
-        name, _, rest = text.partition(":")
-        params: dict[str, str] = {}
-        for item in filter(None, (s.strip() for s in rest.split(","))):
-            key, sep, value = item.partition("=")
-            if not sep or not key.strip():
-                raise ParameterError(f"parameters of {name!r} must be given as KEY=VALUE; got {item!r}.")
-            params[key.strip()] = value.strip()
-        if not name:
-            raise ParameterError(f"a {kind} setting needs a name; got {text!r}")
-        return cls.of(kind, name.strip(), params, detector, detector is not None)
+        name, params = parse_setting(kind, text)
+        return cls.of(kind, name, params, detector, detector is not None)
 
     @property
     def label(self) -> str:
@@ -105,6 +111,17 @@ class MetricSpec:
     @classmethod
     def of(cls, name: str, params: Mapping[str, Any] | None = None) -> "MetricSpec":
         return cls(name, _freeze_params(params))
+
+    @classmethod
+    def parse(cls, text: str) -> "MetricSpec":
+        """Parse ``NAME[:KEY=VALUE,...]`` (the syntax of method settings)."""
+        if "@" in text:
+            raise ParameterError(f"only a descriptor takes '@DETECTOR'; got the metric {text!r}")
+        return cls.of(*parse_setting("metric", text))
+
+    @property
+    def label(self) -> str:
+        return self.name + (":" + ",".join(f"{k}={v}" for k, v in self.params) if self.params else "")
 
 
 @dataclass(frozen=True)
@@ -368,7 +385,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             corr.check(null_mesh.n_vertices, mesh.n_vertices)
             null_ctx = ShapeContext(null_mesh, config.cache)
             ctx = ShapeContext(mesh, config.cache if config.cache_shapes else None, length_unit=null_ctx.length_unit)
-            pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, shape_scale(entry))
+            pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, **pair_facts(entry, registry))
             outputs = _Outputs(mesh, ctx, registry)
         except Exception as exc:
             load_error = f"could not load the shape: {_error_text(exc)}"
@@ -404,11 +421,22 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     return records
 
 
-def shape_scale(entry: "ShapeEntry") -> float:
-    """The known global scale of a transformed shape relative to its null (1 unless the class is scale)."""
-    if entry.klass == "scale":
-        try:
-            return float(entry.info.get("scale", 1.0))
-        except (TypeError, ValueError):
-            return 1.0
-    return 1.0
+def pair_facts(entry: "ShapeEntry", registry: "Registry") -> dict[str, Any]:
+    """The :data:`~shrecbench.core.plugin.protocols.PAIR_FACTS` a transformed shape's class registered
+    that its output carries (read from the shape's ``info``); the others keep their neutral value."""
+    from shrecbench.core.errors import PluginError
+    from shrecbench.core.plugin.protocols import PAIR_FACTS
+
+    name = entry.plugin.get("name", entry.klass) if isinstance(entry.plugin, dict) else entry.klass
+    try:
+        carries = getattr(registry.get("transformation", name).facts, "carries", {})
+    except PluginError:  # a class no installed plugin registers: no facts
+        return {}
+    facts = {}
+    for fact, kind in PAIR_FACTS.items():
+        if fact in carries and fact in entry.info:
+            try:
+                facts[fact] = kind(entry.info[fact])
+            except (TypeError, ValueError):
+                log.warning("%s: its %s %r is not a %s; ignored", entry.id, fact, entry.info[fact], kind.__name__)
+    return facts

@@ -1,16 +1,23 @@
-"""The published SHREC'10 results, shipped with the package, and how the paper pairs its settings.
+"""The SHREC'10 paper's own vocabulary and published results, shipped with the package as data.
 
-* ``data/shrec10-tables.csv``: every value of the paper's Tables 1-8 (repeatability, percent)
-  and 10-15 (descriptor distance), 700 rows ``table, setting, metric, class, strength, value``;
-  ``strength`` ``s`` is the paper's column ``<=s`` (cumulative), ``class`` is the lower-case
-  row title (``micro holes``, ``average``).
+* ``data/shrec10-tables.csv``: every value of the paper's Tables 1-8 (detectors, percent) and
+  10-15 (descriptors), 700 rows ``table, setting, metric, class, strength, value``; ``strength``
+  ``s`` is the paper's column ``<=s`` (cumulative), ``class`` is the lower-case row title
+  (``average`` for the Average row).
 * ``data/shrec10-winners.csv``: Tables 9 and 16 (the winning setting per cell), transcribed from
   the paper, 100 rows ``table, kind, class, strength, winner``.
+* ``data/shrec10-settings.csv``: the paper's 14 settings in the order of its tables: ``table,
+  name, kind, spec, metric, dense``; ``spec`` is the setting shrecbench runs for it (the paper
+  pairs each sparse descriptor with a detector; why each pairing, in docs/evaluation.md) and
+  ``metric`` the metric its table shows.
+* ``data/shrec10-classes.csv``: the paper's nine transformation classes: ``order`` (its tables'
+  rows), ``class`` (the registered name), ``title`` (the row title), ``figure`` (Figure 1's order).
+* ``data/shrec10-findings.csv``: the paper's four findings (Section 6) as rules: the settings of
+  one ``kind`` (``dense_only``), the ``rows`` (``;``-separated titles) where the best value must be
+  one of ``winners``.
 
-The 14 settings are run as the paper ran them: the detectors HK1, HK2, H1-H3, SP1-SP3; SHK1 on
-HK1's points and SHK2 on HK2's (their registered detectors); SI on SP2's points, as the caption
-of Table 12 says (Section 5 names SP1, but Table 12's average of 205 points is SP2's, Table 7);
-DHK1-DHK3 dense.
+None of these names is looked up anywhere but here: running them needs plugins that register
+them, and :func:`check_registered` says which are missing.
 """
 
 from __future__ import annotations
@@ -18,55 +25,130 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
+from typing import TYPE_CHECKING
 
 import pandas as pd
 
-from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
-from shrecbench.core.errors import ParameterError
+from shrecbench.core.errors import ParameterError, PluginError
 from shrecbench.core.bench.report.tables import AVERAGE, STRENGTH_COLUMNS
+
+if TYPE_CHECKING:
+    from shrecbench.core.bench.vocabulary import Vocabulary
+    from shrecbench.core.plugin.registry import Registry
 
 TABLES_FILE = "shrec10-tables.csv"
 WINNERS_FILE = "shrec10-winners.csv"
+SETTINGS_FILE = "shrec10-settings.csv"
+CLASSES_FILE = "shrec10-classes.csv"
+FINDINGS_FILE = "shrec10-findings.csv"
 
 
 @dataclass(frozen=True)
 class PaperSetting:
-    """One of the paper's 14 settings: its name, kind, the setting run for it, its table number."""
+    """One of the paper's 14 settings: its name, kind, the setting run for it, its table, its metric."""
 
     name: str
     kind: str
     spec: str
     table: int
-
-    @property
-    def dense(self) -> bool:
-        return self.name.startswith("DHK")
+    metric: str = ""
+    dense: bool = False
 
 
-SETTINGS: tuple[PaperSetting, ...] = (
-    PaperSetting("HK1", "detector", "HK1", 1),
-    PaperSetting("HK2", "detector", "HK2", 2),
-    PaperSetting("H1", "detector", "H1", 3),
-    PaperSetting("H2", "detector", "H2", 4),
-    PaperSetting("H3", "detector", "H3", 5),
-    PaperSetting("SP1", "detector", "SP1", 6),
-    PaperSetting("SP2", "detector", "SP2", 7),
-    PaperSetting("SP3", "detector", "SP3", 8),
-    PaperSetting("SHK1", "descriptor", "SHK1", 10),
-    PaperSetting("SHK2", "descriptor", "SHK2", 11),
-    PaperSetting("SI", "descriptor", "SI@SP2", 12),
-    PaperSetting("DHK1", "descriptor", "DHK1", 13),
-    PaperSetting("DHK2", "descriptor", "DHK2", 14),
-    PaperSetting("DHK3", "descriptor", "DHK3", 15),
-)
+@dataclass(frozen=True)
+class PaperClass:
+    """One of the paper's transformation classes: registered name, row title, Figure 1 position."""
+
+    name: str
+    title: str
+    figure: int
+
+
+@dataclass(frozen=True)
+class PaperFinding:
+    """A finding of the paper as a rule: among the settings of ``kind`` (dense ones only if
+    ``dense_only``), the best value of each of ``rows`` at ``<=5`` is one of ``winners``."""
+
+    number: int
+    claim: str
+    rule: str
+    kind: str
+    dense_only: bool
+    rows: tuple[str, ...]
+    higher_is_better: bool
+    winners: tuple[str, ...]
+
+
+def _read(file: str) -> pd.DataFrame:
+    with resources.files("shrecbench.core.bench").joinpath("data", file).open("rb") as handle:
+        return pd.read_csv(handle)
+
+
+@lru_cache(maxsize=None)
+def _settings() -> tuple[PaperSetting, ...]:
+    rows = _read(SETTINGS_FILE)
+    return tuple(PaperSetting(str(r.name), str(r.kind), str(r.spec), int(r.table), str(r.metric), bool(r.dense))
+                 for r in rows.itertuples(index=False))
+
+
+@lru_cache(maxsize=None)
+def _classes() -> tuple[PaperClass, ...]:
+    rows = _read(CLASSES_FILE).sort_values("order")
+    return tuple(PaperClass(str(r[1]), str(r.title), int(r.figure)) for r in rows.itertuples(index=False))
+
+
+@lru_cache(maxsize=None)
+def findings_data() -> tuple[PaperFinding, ...]:
+    """The paper's findings as rules (``rule`` has ``{last}`` for the column ``<=5``)."""
+    rows = _read(FINDINGS_FILE)
+    return tuple(PaperFinding(int(r.number), str(r.claim), str(r.rule), str(r.kind), bool(r.dense_only),
+                              tuple(str(r.rows).split(";")), bool(r.higher_is_better), tuple(str(r.winners).split(";")))
+                 for r in rows.itertuples(index=False))
+
+
+SETTINGS: tuple[PaperSetting, ...] = _settings()
 """The paper's settings in the order of its tables, each with the setting label shrecbench runs."""
 
 BY_NAME = {s.name: s for s in SETTINGS}
 WINNERS_TABLE = {"detector": 9, "descriptor": 16}
-METRICS = ("repeatability", "descriptor-distance")
-"""The paper's two metrics (Section 3); the reproduction computes only these."""
-ROW_TITLES = {**{CLASS_TITLES[c].lower(): CLASS_TITLES[c] for c in CLASSES}, "average": AVERAGE}
+METRICS = tuple(dict.fromkeys(s.metric for s in SETTINGS))
+"""The paper's metrics (Section 3); the reproduction computes only these."""
+CLASSES: tuple[PaperClass, ...] = _classes()
+"""The paper's transformation classes in the order of its tables' rows."""
+ROW_TITLES = {**{c.title.lower(): c.title for c in CLASSES}, "average": AVERAGE}
 """The CSV's lower-case row names -> the report's row titles."""
+ROWS = [c.title for c in CLASSES] + [AVERAGE]
+"""The rows of every paper-layout table, in order."""
+
+
+def vocabulary(registry: "Registry | None" = None) -> "Vocabulary":
+    """The paper's classes and row titles, with the registered metrics' styles (the paper's first)."""
+    from shrecbench.core.bench.vocabulary import Vocabulary
+    from shrecbench.core.plugin.registry import default_registry
+
+    registry = registry or default_registry()
+    registered = Vocabulary.of(registry, [m for m in METRICS if m in registry.names("metric")])
+    return Vocabulary(tuple(c.name for c in CLASSES), {c.name: c.title for c in CLASSES}, registered.metrics)
+
+
+def check_registered(settings: list[PaperSetting], registry: "Registry", classes: bool = True) -> None:
+    """Raise :class:`PluginError` naming what the paper needs that no installed plugin registers:
+    the settings run for ``settings`` (and their detectors), the paper's metrics, its classes."""
+    from shrecbench.core.bench.jobs import MethodSpec
+
+    missing = []
+    for setting in settings:
+        spec = MethodSpec.parse(setting.kind, setting.spec)
+        for needed in spec.requires():
+            if needed.name not in registry.names(needed.kind):
+                missing.append(f"the {needed.kind} {needed.name!r} (for the paper's {setting.name})")
+    missing += [f"the metric {m!r}" for m in dict.fromkeys(s.metric for s in settings)
+                if m not in registry.names("metric")]
+    if classes:
+        missing += [f"the transformation class {c.name!r}" for c in CLASSES if c.name not in registry.names("transformation")]
+    if missing:
+        raise PluginError(f"reproducing the paper needs {'; '.join(dict.fromkeys(missing))}, which no installed "
+                          "plugin registers (see 'shrecbench plugins' for plugins that failed to load)")
 
 
 def names(kind: str | None = None) -> list[str]:
@@ -82,11 +164,6 @@ def select(settings: list[str] | tuple[str, ...] | None) -> list[PaperSetting]:
     if unknown:
         raise ParameterError(f"not a setting of the paper: {', '.join(unknown)} (known: {', '.join(BY_NAME)})")
     return [s for s in SETTINGS if s.name in settings]
-
-
-def _read(file: str) -> pd.DataFrame:
-    with resources.files("shrecbench.core.bench").joinpath("data", file).open("rb") as handle:
-        return pd.read_csv(handle)
 
 
 @lru_cache(maxsize=None)
@@ -105,8 +182,7 @@ def published_values() -> pd.DataFrame:
 
 
 def _layout(rows: pd.DataFrame, column: str) -> pd.DataFrame:
-    table = pd.DataFrame(index=[CLASS_TITLES[c] for c in CLASSES] + [AVERAGE], columns=STRENGTH_COLUMNS,
-                         dtype=float if column == "value" else object)
+    table = pd.DataFrame(index=ROWS, columns=STRENGTH_COLUMNS, dtype=float if column == "value" else object)
     for klass, strength, value in zip(rows["class"], rows["strength"], rows[column]):
         table.loc[ROW_TITLES[klass], STRENGTH_COLUMNS[int(strength) - 1]] = value
     return table

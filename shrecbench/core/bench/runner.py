@@ -23,7 +23,7 @@ from typing import Any
 
 import pandas as pd
 
-from shrecbench.core.bench.dataset import CLASSES, MANIFEST, STRENGTHS, Dataset
+from shrecbench.core.bench.dataset import MANIFEST, STRENGTHS, Dataset
 from shrecbench.core.errors import DatasetError, ParameterError, PluginError, ShrecbenchError
 from shrecbench.core.bench.executors import (
     DEFAULT_UNIT_TIMEOUT,
@@ -49,12 +49,9 @@ from shrecbench.core.bench.jobs import (
 )
 from shrecbench.core.plugin.registry import Registry
 from shrecbench.core.bench.store import FORMAT, ResultsStore, records_to_frame
+from shrecbench.core.bench.vocabulary import Vocabulary
 
 log = logging.getLogger(__name__)
-
-METRIC_OPTIONS = ("radius", "radius_fraction", "ball", "radius_unit")
-"""Metric parameters :func:`evaluate` takes directly (given to every metric that declares them)."""
-
 
 @dataclass(frozen=True)
 class Unit:
@@ -164,24 +161,20 @@ def method_specs(registry: Registry, detectors: Sequence[str | MethodSpec], desc
     return specs
 
 
-def metric_specs(registry: Registry, metrics: Sequence[str | MetricSpec] | None, options: Mapping[str, Any]) -> list[MetricSpec]:
-    """The metrics to compute (default: every registered one) with ``options`` given to those declaring them."""
-    names = registry.names("metric") if metrics is None else [m.name if isinstance(m, MetricSpec) else m for m in metrics]
-    given = {k: v for k, v in options.items() if v is not None}
-    specs, used = [], set()
-    for item in names if metrics is None else metrics:
-        base = item if isinstance(item, MetricSpec) else MetricSpec.of(item)
-        info = registry.get("metric", base.name)
-        params = dict(base.params)
-        for key, value in given.items():
-            if key in info.params.names:
-                params.setdefault(key, value)
-                used.add(key)
-        info.resolve(params)
-        specs.append(MetricSpec.of(base.name, params))
-    unused = sorted(set(given) - used)
-    if unused:
-        raise ParameterError(f"no selected metric takes {', '.join(repr(u) for u in unused)}")
+def metric_specs(registry: Registry, metrics: Sequence[str | MetricSpec] | None) -> list[MetricSpec]:
+    """The metrics to compute, validated: ``NAME[:K=V,...]`` settings (default: every registered metric,
+    the built-in ones first)."""
+    if metrics is None:
+        metrics = [info.name for info in registry.ordered("metric")]
+    specs = []
+    for item in metrics:
+        spec = item if isinstance(item, MetricSpec) else MetricSpec.parse(item)
+        registry.get("metric", spec.name).resolve(dict(spec.params))
+        specs.append(spec)
+    names = [s.name for s in specs]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ParameterError(f"metrics given twice: {', '.join(duplicates)} (give each metric once, with all its settings)")
     return specs
 
 
@@ -353,8 +346,10 @@ def _record_job_failure(job: ShapeJob, plan_: Plan, exc: BaseException) -> list[
     return records
 
 
-def collect(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None = None) -> pd.DataFrame:
-    """The tidy table of the plan's units and of ``earlier`` runs' units of other settings, in the paper's order."""
+def collect(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None = None,
+            vocab: Vocabulary | None = None) -> pd.DataFrame:
+    """The tidy table of the plan's units and of ``earlier`` runs' units of other settings, classes in
+    their registered order."""
     store = ResultsStore(plan_.config.store)
     wanted = [(u.shape, u.setting, u.key) for u in plan_.units]
     mine = {u.setting for u in plan_.units}
@@ -362,7 +357,7 @@ def collect(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None
         if setting not in mine:
             wanted += [(shape, setting, key) for shape, key in units]
     records = [r for shape, setting, key in wanted if (r := store.read_unit(shape, setting, key)) is not None]
-    return sort_frame(records_to_frame(records))
+    return sort_frame(records_to_frame(records), vocab)
 
 
 def table_index(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | None = None) -> dict[str, list[list[str]]]:
@@ -375,8 +370,11 @@ def table_index(plan_: Plan, earlier: Mapping[str, Sequence[tuple[str, str]]] | 
     return index
 
 
-def sort_frame(frame: pd.DataFrame) -> pd.DataFrame:
-    order = {c: i for i, c in enumerate(CLASSES)}
+def sort_frame(frame: pd.DataFrame, vocab: Vocabulary | None = None) -> pd.DataFrame:
+    """Rows by null shape, class (registered order), strength, kind, setting and metric."""
+    from shrecbench.core.bench.vocabulary import default_vocabulary
+
+    order = {c: i for i, c in enumerate((vocab or default_vocabulary()).classes)}
     if frame.empty:
         return frame
     keyed = frame.assign(_c=frame["class"].map(lambda c: order.get(c, len(order))),
@@ -400,11 +398,7 @@ def evaluate(
     data: str | os.PathLike[str] | None = None,
     out: str | os.PathLike[str] = "shrecbench-results",
     jobs: int = 1,
-    radius: float | None = None,
-    radius_fraction: float | None = None,
-    ball: str | None = None,
     metrics: Sequence[str | MetricSpec] | None = None,
-    radius_unit: str | None = None,
     resume: bool = False,
     retry_failed: bool = False,
     classes: Sequence[str] | None = None,
@@ -422,8 +416,9 @@ def evaluate(
 ) -> pd.DataFrame:
     """Evaluate detectors and descriptors over a data set; returns the tidy results table.
 
-    ``detectors``/``descriptors`` are settings such as ``"H1"``, ``"fps:count=50"`` or
-    ``"SI@fps"`` (a sparse descriptor on another detector's points). ``data`` is a data set
+    ``detectors``/``descriptors`` are settings ``"NAME"``, ``"NAME:count=50"`` or
+    ``"NAME@DETECTOR"`` (a sparse descriptor on another detector's points); ``metrics`` are metric
+    settings ``"NAME:K=V,..."`` (default: every registered metric). ``data`` is a data set
     directory (default: the embedded data set). Results go to the store ``out`` (locked while
     the run writes); with ``resume`` the units already there are kept and only the others
     computed, and the table keeps the other settings of earlier runs into ``out``. ``jobs``
@@ -448,9 +443,8 @@ def evaluate(
     specs = method_specs(registry, detectors, descriptors)
     if not specs:
         raise ParameterError("nothing to evaluate: give at least one detector or descriptor")
-    metric_list = metric_specs(registry, metrics, {"radius": radius, "radius_fraction": radius_fraction, "ball": ball,
-                                                   "radius_unit": radius_unit})
-    check_names("class", classes, sorted(set(CLASSES) | set(registry.names("transformation"))))
+    metric_list = metric_specs(registry, metrics)
+    vocab = Vocabulary.of(registry, [m.name for m in metric_list])
     if strengths is not None:
         check_names("strength", [str(s) for s in strengths], [str(s) for s in STRENGTHS])
     out = Path(out)
@@ -479,6 +473,7 @@ def evaluate(
             "shrecbench_version": __version__,
             "plugins": [{"plugin": p, "distribution": d, "version": v} for p, d, v in registry.loaded],
             "metrics": [metric_identity(m, registry) for m in metric_list],
+            "vocabulary": vocab.to_json(),
             "selection": {"classes": classes, "strengths": strengths, "nulls": nulls},
             "results": f"results.{results_format}", "units": len(the_plan.units),
             "table": table_index(the_plan, earlier),
@@ -502,7 +497,7 @@ def evaluate(
                     execute(the_plan, runner, progress)
                 except KeyboardInterrupt:
                     interrupted = True
-        frame = collect(the_plan, earlier)
+        frame = collect(the_plan, earlier, vocab)
         store.write_table(frame, results_format)
         if interrupted:
             finished = sum(store.read_unit(u.shape, u.setting, u.key) is not None for u in the_plan.units)

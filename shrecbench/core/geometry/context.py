@@ -258,7 +258,7 @@ class Geodesic(ArrayKey):
 
 @dataclass(frozen=True)
 class HeatSolver(Key):
-    """A factored heat-method geodesic solver (approximate; for sampling, not ball tests)."""
+    """A factored heat-method geodesic solver (approximate; for spreading points, not ball tests)."""
 
     def compute(self, ctx: "ShapeContext") -> geodesic.HeatGeodesicSolver:
         return geodesic.HeatGeodesicSolver(ctx.mesh.vertices, ctx.mesh.faces)

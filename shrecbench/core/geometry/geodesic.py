@@ -4,7 +4,7 @@
   of the ``tvb-gdist`` package) from a *set* of sources in one propagation, optionally stopped at
   a radius. This is what ball tests use.
 * :class:`HeatGeodesicSolver`: the heat method (potpourri3d), factored once and queried many
-  times; a few percent off, so only for sampling-grade uses (farthest-point sampling).
+  times; a few percent off, so only for uses that tolerate it (farthest-point selection).
 
 gdist aborts the whole process on an edge shared by more than two faces, so the input is checked
 first and refused with a :class:`MeshError`.
@@ -87,7 +87,7 @@ class HeatGeodesicSolver:
 def farthest_point_sampling(
     distance_from: Callable[[int], np.ndarray], n_vertices: int, count: int, first: int
 ) -> np.ndarray:
-    """Greedy farthest-point sampling given ``distance_from(vertex) -> (n,)`` distances.
+    """Greedy farthest-point selection given ``distance_from(vertex) -> (n,)`` distances.
 
     Unreached vertices (``inf``, another component) count as farthest, so every component is visited.
     """

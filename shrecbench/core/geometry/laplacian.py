@@ -74,7 +74,7 @@ distance on the mesh, or straight-line distance in space."""
 
 
 def meshlp_time(vertices: np.ndarray, faces: np.ndarray, factor: float = 1.0) -> float:
-    """The MeshLP kernel width ``t = factor * h^2``, ``h`` the mean edge length (its authors' choice of scale)."""
+    """The MeshLP kernel width ``t = factor * h^2``, ``h`` the mean edge length (its authors' choice of width)."""
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
     h = float(np.linalg.norm(vertices[e[:, 0]] - vertices[e[:, 1]], axis=1).mean())
     return factor * h * h

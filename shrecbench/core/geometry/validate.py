@@ -8,7 +8,7 @@ warning): degenerate faces (repeated index or zero area), duplicate vertex posit
 unreferenced vertices, several connected components, edges shared by more than two faces,
 non-manifold vertices (two fans of faces meeting at one vertex), inconsistently oriented
 neighbouring faces (an edge both traverse the same way). Boundaries (edges of one face, counted in
-loops) are counted but not a problem: the holes classes make them on purpose.
+loops) are counted but not a problem: some transformation classes make them on purpose.
 Geometry code copes with all of them: zero-area faces contribute nothing to Laplacians and
 areas, unreferenced vertices get zero mass (eigen-solvers regularize them, see
 :mod:`shrecbench.core.geometry.spectrum`), and exact geodesics refuse non-manifold edges

@@ -1,7 +1,7 @@
 """Declared plugin parameters: name, type, default, help, allowed values; validated with clear messages.
 
 Messages follow scikit-learn's: they name the parameter, the plugin, the value given and what is
-allowed, e.g. ``The 'count' parameter of detector 'fps' must be an int in the range [1, inf);
+allowed, e.g. ``The 'count' parameter of detector 'my-detector' must be an int in the range [1, inf);
 got -3.``
 """
 

@@ -88,7 +88,7 @@ class TransformedShape:
 class Transformation(Protocol):
     """Makes a transformed copy of a null shape: ``apply(null, strength, rng, ...)``.
 
-    ``strength`` is 1-5 (for isometry, five versions rather than strengths); ``rng`` is the only
+    ``strength`` is 1-5 (for some classes, five versions rather than strengths); ``rng`` is the only
     source of randomness allowed, so that a seed reproduces the data set. ``ctx`` is the null
     shape's context; ``poses`` are other poses of the same shape (same vertices and triangles),
     if the data directory has them.
@@ -136,7 +136,7 @@ class Metric(Protocol):
 
     ``applies_to`` says which kind of method it scores (``"detector"`` or ``"descriptor"``). The
     returned mapping holds the metric's main value under the metric's own name plus any
-    secondary figures (e.g. the two directions of repeatability, the number of pairs).
+    secondary figures (e.g. the two directions of a symmetric score, the number of pairs).
     """
 
     applies_to: Literal["detector", "descriptor"]

@@ -2,13 +2,13 @@
 
 Each registration hook receives a :class:`Registrar` for its kind and calls it once per method::
 
-    register("harris3d", Harris3D, summary="...", version="1", params=PARAMS,
-             presets={"H1": {"delta": 0.01}, "H2": Preset({"rings": 2}, summary="fixed 2-rings")})
+    register("my-method", MyMethod, summary="...", version="1", params=PARAMS,
+             presets={"M1": {"size": 0.01}, "M2": Preset({"rings": 2}, summary="fixed 2-rings")})
 
 Keywords common to every kind (:func:`detector_signature`): ``name``, ``factory``, ``summary``,
 ``version``, ``params``, ``presets``. Descriptors add ``detector``; transformations ``title``,
-``order`` and ``carries``; metrics ``scores``, ``higher_is_better``, ``ranks``, ``display`` and
-``needs``. A keyword that is not in the kind's signature, a missing required one or a value of the
+``order`` and ``carries``; metrics ``scores``, ``higher_is_better``, ``ranks``, ``display``,
+``needs`` and ``title``. A keyword that is not in the kind's signature, a missing required one or a value of the
 wrong type is a :class:`~shrecbench.core.errors.PluginError` naming the plugin and the keyword.
 The factory must accept the declared parameters (checked with :func:`inspect.signature`; a
 factory taking ``**kwargs`` accepts all) and must not require an undeclared one.
@@ -65,7 +65,7 @@ class TransformationFacts:
     """What a transformation class registers besides the common keywords."""
 
     title: str
-    """Its row title in tables and reports (e.g. ``Micro holes``)."""
+    """Its row title in tables and reports (e.g. ``Twisted copy``)."""
     order: int
     """Its place among the classes in data sets, tables and reports (ascending, then by name)."""
     carries: Mapping[str, type]
@@ -86,6 +86,9 @@ class MetricFacts:
     """``percent`` or ``plain``: how the ranked value is shown."""
     needs: tuple[str, ...]
     """Facts of the pair it reads (names of :data:`PAIR_FACTS`)."""
+    title: str
+    """The head of its tables' captions: a noun phrase (``Exact hits``), or a phrase placing
+    ``{setting}`` (the setting's name)."""
 
 
 ParamsArg = Iterable[Param] | ParamSpec
@@ -107,7 +110,7 @@ def detector_signature(
     ``factory(**params)``. ``summary``: one line for ``shrecbench list``. ``version``: the
     algorithm's version; bump it whenever the method's output changes (stored results of the old
     version are then recomputed). ``params``: the declared parameters. ``presets``: named settings
-    of this method (``{"H1": {...}}``), each registered as a name of its own.
+    of this method (``{"M1": {...}}``), each registered as a name of its own.
     """
 
 
@@ -139,7 +142,7 @@ def transformation_signature(
 ) -> None:
     """``register`` for transformation classes: ``title`` (default: the name) and ``order`` place
     the class in tables and reports; ``carries`` maps keys of the output's ``info`` to their types
-    (``{"scale": float}``: the shape's known global scale, given to the metrics as ``pair.scale``)."""
+    (``{"angle": float}``); the keys named in ``PAIR_FACTS`` are given to the metrics in the pair."""
 
 
 def metric_signature(
@@ -155,10 +158,12 @@ def metric_signature(
     ranks: str | None = None,
     display: Literal["percent", "plain"] = "plain",
     needs: Iterable[str] = (),
+    title: str | None = None,
 ) -> None:
     """``register`` for metrics: ``scores`` the kind of method it scores; ``ranks`` the key of its
     result that tables rank by (default: the metric's name); ``higher_is_better``; ``display``
-    ``percent`` or ``plain``; ``needs`` the pair facts it reads (e.g. ``("scale",)``)."""
+    ``percent`` or ``plain``; ``needs`` the pair facts it reads (names of ``PAIR_FACTS``); ``title``
+    the head of its tables' captions (default: the name; ``{setting}`` places the setting)."""
 
 
 SIGNATURES: dict[str, Callable[..., None]] = {
@@ -287,7 +292,8 @@ def _facts(kind: str, label: str, name: str, extra: dict[str, Any]) -> Any:
         unknown = [n for n in needs if n not in PAIR_FACTS]
         if unknown:
             raise _fail(label, f"'needs' names {unknown[0]!r}, not a pair fact (known: {', '.join(PAIR_FACTS)})")
-        return MetricFacts(extra["scores"], ranks, extra["higher_is_better"], extra["display"], needs)
+        title = name if extra["title"] is None else _text(extra["title"], label, "title")
+        return MetricFacts(extra["scores"], ranks, extra["higher_is_better"], extra["display"], needs, title)
     return None
 
 

@@ -36,6 +36,10 @@ from shrecbench.core.plugin.registration import (
 
 ENTRY_POINT_GROUP = "shrecbench"
 
+BUILTIN_DISTRIBUTION = "shrecbench"
+"""The distribution of the built-in plugins: they are essential (a failure to load one stops the
+command) and their metrics come first in the default metric order."""
+
 _HOOKS = {
     "detector": "shrecbench_register_detectors",
     "descriptor": "shrecbench_register_descriptors",
@@ -229,6 +233,16 @@ class Registry:
     def infos(self, kind: str | None = None) -> list[PluginInfo]:
         kinds = KINDS if kind is None else (kind,)
         return [self._plugins[(k, n)] for k in kinds for n in self.names(k)]
+
+    def ordered(self, kind: str) -> list[PluginInfo]:
+        """The names of ``kind`` in their natural order: transformation classes by their registered
+        ``order`` (then name), metrics built-in first (then name), other kinds by name."""
+        infos = self.infos(kind)
+        if kind == "transformation":
+            return sorted(infos, key=lambda i: (getattr(i.facts, "order", 0), i.name))
+        if kind == "metric":
+            return sorted(infos, key=lambda i: (i.distribution != BUILTIN_DISTRIBUTION, i.name))
+        return infos
 
     def conflicts(self) -> dict[tuple[str, str], list[PluginInfo]]:
         return dict(self._conflicts)

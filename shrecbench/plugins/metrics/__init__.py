@@ -27,6 +27,7 @@ def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
         higher_is_better=True,
         display="percent",
         needs=("scale",),
+        title="Repeatability",
         params=[
             Param("radius", float, 5.0, "ball radius R, in TOSCA units (the paper's R = 5; see radius_unit and docs/units.md)",
                   low=0.0, low_open=True),
@@ -45,6 +46,7 @@ def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
         version=VERSION,
         scores="descriptor",
         higher_is_better=False,
+        title="Robustness of {setting} (average normalized L2 distance between descriptors at corresponding points)",
     )
     register(
         "descriptor-matching",
@@ -53,5 +55,6 @@ def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
         version=VERSION,
         scores="descriptor",
         higher_is_better=True,
+        title="Matching of {setting} (area under the precision-recall curve of nearest-neighbour matching)",
         params=MATCHING_PARAMS,
     )

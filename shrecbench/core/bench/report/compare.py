@@ -1,10 +1,11 @@
 """Our tables against the published ones: every cell, the setting averages, the class effect, the
 winners tables against Tables 9 and 16, the paper's four findings, and the gaps.
 
-Everything works on *paper-layout tables* (rows: the nine classes and Average; columns ``1, <=2,
-.., <=5``; repeatability in percent) keyed by the paper's setting names, so the same functions
-judge our results (:func:`tables_of_frame`) and the published values
-(:func:`shrecbench.core.bench.paper.published_tables`).
+Everything works on *paper-layout tables* (rows: the paper's classes and Average, with the paper's
+row titles; columns ``1, <=2, .., <=5``; percent where the metric registers it) keyed by the
+paper's setting names, so the same functions judge our results (:func:`tables_of_frame`) and the
+published values (:func:`shrecbench.core.bench.paper.published_tables`). The paper's settings,
+classes and findings are the paper's data (:mod:`shrecbench.core.bench.paper`).
 
 * **Cells**: ours, paper, ours - paper, for every cell of every setting run.
 * **Setting average**: the Average row at ``<=5``.
@@ -14,17 +15,13 @@ judge our results (:func:`tables_of_frame`) and the published values
   paper's two decimals, ties joined with ``/``) against Tables 9 and 16, cell by cell. A cell is
   *equal* when the names are identical; it *contains* the paper's winner when that is one of our
   tied winners. Judged only when every setting of the kind was run.
-* **Findings** (Section 6 of the paper), each judged at the paper's precision (two decimals, so a
-  tie at the shown precision counts for every tied setting, as in the winners tables):
-  1. heat-kernel detectors are the best on average: HK1 or HK2 has the best Average at ``<=5``;
-  2. 3D Harris is the most robust to topology and holes at strength 5: the best detector of the
-     Topology row and of the Holes row at ``<=5`` is an H setting;
-  3. DHK2 is the best descriptor: the lowest Average at ``<=5`` of the six descriptors;
-  4. DHK3 is the best dense descriptor under scale: the lowest Scale row at ``<=5`` of DHK1-3.
+* **Findings** (Section 6 of the paper, ``data/shrec10-findings.csv``), each judged at the paper's
+  precision (two decimals, so a tie at the shown precision counts for every tied setting, as in
+  the winners tables): among the settings of one kind (or its dense ones), the best value of each
+  of the finding's rows at ``<=5`` is one of its winners.
 * **Gaps**: every setting average and every class effect that differs from the paper by more
   than 10 points (detectors) or 0.05 (descriptors). Their reasons are written by a person, with
-  evidence, in a notes file (:func:`read_gap_notes`); nothing here guesses one.
-"""
+  evidence, in a notes file (:func:`read_gap_notes`); nothing here guesses one."""
 
 from __future__ import annotations
 
@@ -40,8 +37,7 @@ import numpy as np
 import pandas as pd
 
 from shrecbench.core.bench import paper
-from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES
-from shrecbench.core.bench.report.tables import AVERAGE, MAIN_METRIC, STRENGTH_COLUMNS, paper_table, winners_of
+from shrecbench.core.bench.report.tables import AVERAGE, STRENGTH_COLUMNS, paper_table, winners_of
 
 LAST = STRENGTH_COLUMNS[-1]
 """The column ``<=5``: every strength."""
@@ -50,7 +46,7 @@ GAP_THRESHOLD = {"detector": 10.0, "descriptor": 0.05}
 """A setting average or class effect further than this from the paper is a gap to explain."""
 
 PRECISION = 2
-"""Decimals of the paper's tables (percent for repeatability): findings and winners compare at this."""
+"""Decimals of the paper's tables (in percent where the metric is shown so): findings and winners compare at this."""
 
 SHOWN = {"detector": 2, "descriptor": 3}
 """Decimals our values are shown with."""
@@ -122,13 +118,14 @@ def kind_of(setting: str) -> str:
 def tables_of_frame(frame: pd.DataFrame) -> dict[str, pd.DataFrame]:
     """Our paper-layout table of every paper setting in the results ``frame``, keyed by the paper's name.
 
-    A setting is found under the label shrecbench ran it as (``SI@SP2`` for the paper's SI).
+    A setting is found under the label shrecbench ran it as (its ``spec`` in the paper's settings data).
     """
     present = set(frame["setting"])
-    return {s.name: paper_table(frame, s.spec, MAIN_METRIC[s.kind]) for s in paper.SETTINGS if s.spec in present}
+    vocab = paper.vocabulary()
+    return {s.name: paper_table(frame, s.spec, s.metric, vocab) for s in paper.SETTINGS if s.spec in present}
 
 
-ROWS = [CLASS_TITLES[c] for c in CLASSES] + [AVERAGE]
+ROWS = paper.ROWS
 """The rows of every paper-layout table, in order."""
 
 
@@ -166,8 +163,7 @@ def class_effect(cells: pd.DataFrame) -> pd.DataFrame:
         of_kind = last[last["kind"] == kind]
         if of_kind.empty:
             continue
-        for klass in [*CLASSES, "average"]:
-            row = CLASS_TITLES.get(klass, AVERAGE)
+        for klass, row in [*((c.name, c.title) for c in paper.CLASSES), ("average", AVERAGE)]:
             values = of_kind.loc[of_kind["row"] == row, "difference"].dropna()
             records.append({"kind": kind, "class": klass, "row": row,
                             "effect": float(values.mean()) if len(values) else math.nan, "settings": int(len(values))})
@@ -190,48 +186,23 @@ def _listing(values: Mapping[str, float], kind: str) -> str:
 
 def findings(tables: Mapping[str, pd.DataFrame]) -> list[Finding]:
     """The paper's four findings judged on ``tables`` (ours or the paper's), with the numbers."""
-    detectors = paper.names("detector")
-    descriptors = paper.names("descriptor")
-    dense = [s for s in descriptors if paper.BY_NAME[s].dense]
     result = []
-
-    def value(setting: str, row: str) -> float:
-        return float(tables[setting].loc[row, LAST])
-
-    def judged(number: int, claim: str, rule: str, needed: list[str], row: str, higher: bool,
-               winners: set[str], kind: str) -> Finding:
+    for rule in paper.findings_data():
+        needed = [s for s in paper.names(rule.kind) if not rule.dense_only or paper.BY_NAME[s].dense]
+        text = rule.rule.replace("{last}", LAST)
         missing = [s for s in needed if s not in tables]
         if missing:
-            return Finding(number, claim, rule, None, f"needs {', '.join(missing)} (not run)")
-        values = {s: value(s, row) for s in needed}
-        best = _best(values, higher)
-        holds = any(b in winners for b in best)
-        return Finding(number, claim, rule, holds, f"{row} at {LAST}: {_listing(values, kind)}; best: {'/'.join(best)}", best)
-
-    result.append(judged(1, "Heat-kernel detectors (HK1-2) perform the best on average.",
-                         f"the best Average at {LAST} of the eight detectors is HK1 or HK2",
-                         detectors, AVERAGE, True, {"HK1", "HK2"}, "detector"))
-    harris = {"H1", "H2", "H3"}
-    missing = [s for s in detectors if s not in tables]
-    claim2 = "3D Harris features are the most robust to topology changes and holes of strength 5."
-    rule2 = f"the best detector of the Topology row and of the Holes row at {LAST} is an H setting"
-    if missing:
-        result.append(Finding(2, claim2, rule2, None, f"needs {', '.join(missing)} (not run)"))
-    else:
+            result.append(Finding(rule.number, rule.claim, text, None, f"needs {', '.join(missing)} (not run)"))
+            continue
         parts, bests, holds = [], [], True
-        for row in ("Topology", "Holes"):
-            values = {s: value(s, row) for s in detectors}
-            best = _best(values, True)
-            holds = holds and any(b in harris for b in best)
-            bests.append("/".join(best))
-            parts.append(f"{row} at {LAST}: {_listing(values, 'detector')}; best: {'/'.join(best)}")
-        result.append(Finding(2, claim2, rule2, holds, "; ".join(parts), bests))
-    result.append(judged(3, "DHK2 is the top performing descriptor.",
-                         f"DHK2 has the lowest Average at {LAST} of the six descriptors",
-                         descriptors, AVERAGE, False, {"DHK2"}, "descriptor"))
-    result.append(judged(4, "DHK3 (scale-invariant HKS) performs the best of the dense descriptors in the scale class.",
-                         f"DHK3 has the lowest Scale row at {LAST} of DHK1-3",
-                         dense, "Scale", False, {"DHK3"}, "descriptor"))
+        for row in rule.rows:
+            values = {s: float(tables[s].loc[row, LAST]) for s in needed}
+            best = _best(values, rule.higher_is_better)
+            holds = holds and any(b in rule.winners for b in best)
+            bests.append(best)
+            parts.append(f"{row} at {LAST}: {_listing(values, rule.kind)}; best: {'/'.join(best)}")
+        best = bests[0] if len(bests) == 1 else ["/".join(b) for b in bests]
+        result.append(Finding(rule.number, rule.claim, text, holds, "; ".join(parts), best))
     return result
 
 
@@ -243,7 +214,8 @@ def winners_agreement(tables: Mapping[str, pd.DataFrame], kind: str) -> WinnersA
     if not names:
         empty = pd.DataFrame("", index=published.index, columns=published.columns, dtype=object)
         return WinnersAgreement(kind, paper.WINNERS_TABLE[kind], empty, published, False)
-    ours = winners_of({s: tables[s] for s in names}, PRECISION, kind == "detector")
+    metric = paper.BY_NAME[names[0]].metric
+    ours = winners_of({s: tables[s] for s in names}, PRECISION, paper.vocabulary().style(metric).higher_is_better)
     agreement = WinnersAgreement(kind, paper.WINNERS_TABLE[kind], ours, published, complete)
     for row in published.index:
         for column in published.columns:
@@ -374,8 +346,8 @@ def render_markdown(
     effect = comparison.class_effect
     kinds = [k for k in ("detector", "descriptor") if (effect["kind"] == k).any()]
     rows = []
-    for klass in [*CLASSES, "average"]:
-        row = [CLASS_TITLES.get(klass, AVERAGE)]
+    for klass, title in [*((c.name, c.title) for c in paper.CLASSES), ("average", AVERAGE)]:
+        row = [title]
         for kind in kinds:
             hit = effect[(effect["kind"] == kind) & (effect["class"] == klass)]
             row.append(_number(float(hit["effect"].iloc[0]), kind, signed=True) if len(hit) else "")

@@ -14,6 +14,7 @@ import pandas as pd
 from shrecbench.core.bench.dataset import Dataset
 from shrecbench.core.errors import DatasetError, ShrecbenchError
 from shrecbench.core.bench.store import ResultsStore, read_table, slug
+from shrecbench.core.bench import vocabulary
 from shrecbench.core.bench.report import plots, tables
 
 log = logging.getLogger(__name__)
@@ -27,6 +28,8 @@ class Table:
     decimals: int = 2
     setting: str = ""
     kind: str = ""
+    higher_is_better: bool = True
+    """The ranked metric's direction (the HTML shades the best values green)."""
 
 
 @dataclass
@@ -125,29 +128,33 @@ def build(
             log.warning("no renderings: %s", exc)
     number = 0
     sections = []
+    vocab = vocabulary.of_run(run)
     stored_points = _shape_points(store) if dataset is not None and store is not None else {}
     for kind, heading in (("detector", "Feature detection"), ("descriptor", "Feature description")):
         rows = frame[frame["kind"] == kind]
         if rows.empty:
             continue
-        metric = tables.MAIN_METRIC[kind]
+        metric = vocab.main_metric(kind, set(rows["metric"]))
+        better = vocab.style(metric).higher_is_better
         present = list(dict.fromkeys(rows["setting"]))
         wanted = [m for m in run.get("methods", []) if m in present]
         settings = wanted + [m for m in present if m not in wanted]
         section = Section(heading, kind)
         for setting in settings:
             number += 1
-            section.tables.append(Table(number, tables.caption(frame, setting, number),
-                                        tables.paper_table(frame, setting, metric), setting=setting, kind=kind))
+            section.tables.append(Table(number, tables.caption(frame, setting, number, metric, vocab),
+                                        tables.paper_table(frame, setting, metric, vocab), setting=setting, kind=kind,
+                                        higher_is_better=better))
         if len(settings) > 1:
             number += 1
             what = "feature detection" if kind == "detector" else "feature description"
             section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
                                             f"and strengths. {tables.winners_note(frame, settings)}",
-                                    tables.winners_table(frame, settings, metric))
+                                    tables.winners_table(frame, settings, metric, vocab), higher_is_better=better)
         plot_path = figures / f"{kind}s-by-strength.png"
-        plots.strength_plot(frame, settings, metric, plot_path,
-                            title=("Repeatability" if kind == "detector" else "Descriptor distance") + " against strength (mean per strength)")
+        named = metric[:1].upper() + metric[1:].replace("-", " ")
+        plots.strength_plot(frame, settings, metric, plot_path, title=f"{named} against strength (mean per strength)",
+                            vocab=vocab)
         section.plot = f"{figures.name}/{plot_path.name}"
         if dataset is not None and store is not None:
             rendered = set(frame.loc[frame["kind"] == "detector", "setting"])
@@ -160,7 +167,7 @@ def build(
                 image = figures / f"points-{slug(setting)}-{slug(null)}.png"
                 try:
                     done = plots.detection_panels(dataset, null, _null_points(store, null, setting),
-                                                  stored_points.get(setting, {}), image, render_strength)
+                                                  stored_points.get(setting, {}), image, render_strength, vocab)
                 except Exception as exc:  # a missing mesh must not cost the whole report
                     log.warning("no rendering of %s: %s", setting, exc)
                     done = None
@@ -177,5 +184,5 @@ def build(
     ]
     radius = radius_fact(frame)
     if radius:
-        facts.insert(4, ("Repeatability radius", radius))
+        facts.insert(4, ("Ball radius", radius))
     return Report(title, facts, sections, tables.failures(frame))

@@ -13,7 +13,7 @@ from shrecbench.core.geometry.files import atomic_write_bytes
 from shrecbench.core.bench.report import content
 from shrecbench.core.bench.report.content import Report, Table
 from shrecbench.core.bench.report.markdown import render_markdown
-from shrecbench.core.bench.report.tables import AVERAGE, formatted, style_of
+from shrecbench.core.bench.report.tables import AVERAGE, formatted
 
 CSS = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2rem auto; max-width: 1100px;
@@ -50,7 +50,6 @@ def _table_html(table: Table, metric_style: bool = True) -> str:
     frame: pd.DataFrame = table.frame
     text = formatted(frame, table.decimals)
     numeric = metric_style and frame.map(lambda v: isinstance(v, (int, float, np.floating))).all().all()
-    style = style_of("repeatability" if table.kind == "detector" else "descriptor-distance")
     values = frame.to_numpy(dtype=float) if numeric else None
     low, high = (np.nanmin(values), np.nanmax(values)) if numeric and np.isfinite(values).any() else (0.0, 0.0)
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in text.columns)
@@ -58,7 +57,7 @@ def _table_html(table: Table, metric_style: bool = True) -> str:
     for i, index in enumerate(text.index):
         cells = []
         for j, column in enumerate(text.columns):
-            shade = _colour(values[i, j], low, high, style.higher_is_better) if numeric else ""
+            shade = _colour(values[i, j], low, high, table.higher_is_better) if numeric else ""
             klass = "" if numeric else ' class="name"'
             cell = html.escape(text.loc[index, column])
             cells.append(f"<td{klass}{shade}>{cell if numeric else cell.replace('/', '/<wbr>')}</td>")

@@ -10,21 +10,21 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 
-from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES, STRENGTHS
-from shrecbench.core.bench.report.tables import style_of
+from shrecbench.core.bench.dataset import STRENGTHS
+from shrecbench.core.bench.vocabulary import Vocabulary, default_vocabulary
 
 if TYPE_CHECKING:
     from shrecbench.core.bench.dataset import Dataset
 
 
-def per_strength(frame: pd.DataFrame, setting: str, metric: str) -> pd.DataFrame:
+def per_strength(frame: pd.DataFrame, setting: str, metric: str, vocab: Vocabulary | None = None) -> pd.DataFrame:
     """Mean of ``metric`` per class (rows, plus ``Average``) and strength (columns 1..5), not cumulative."""
+    vocab = vocab or default_vocabulary()
     rows = frame[(frame["setting"] == setting) & (frame["metric"] == metric)]
-    style = style_of(metric)
-    table = rows.assign(value=pd.to_numeric(rows["value"]) * style.scale).pivot_table(
+    style = vocab.style(metric)
+    table = rows.assign(value=pd.to_numeric(rows["value"]) * style.factor).pivot_table(
         index="class", columns="strength", values="value", aggfunc="mean")
-    table = table.reindex(index=[c for c in CLASSES if c in table.index] + sorted(set(table.index) - set(CLASSES)),
-                          columns=list(STRENGTHS))
+    table = table.reindex(index=vocab.ordered(table.index), columns=list(STRENGTHS))
     table.loc["Average"] = table.mean(axis=0, skipna=True)
     return table
 
@@ -35,6 +35,7 @@ def strength_plot(
     metric: str,
     path: str | os.PathLike[str],
     title: str = "",
+    vocab: Vocabulary | None = None,
 ) -> Path:
     """One panel per class (and one for the Average): ``metric`` against strength, one line per setting."""
     import matplotlib
@@ -42,12 +43,13 @@ def strength_plot(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tables = {s: per_strength(frame, s, metric) for s in settings}
+    vocab = vocab or default_vocabulary()
+    tables = {s: per_strength(frame, s, metric, vocab) for s in settings}
     panels = list(dict.fromkeys(c for t in tables.values() for c in t.index))
     columns = 5
     rows = int(np.ceil(len(panels) / columns))
     fig, axes = plt.subplots(rows, columns, figsize=(2.6 * columns, 2.3 * rows), sharex=True, sharey=True, squeeze=False)
-    style = style_of(metric)
+    style = vocab.style(metric)
     colours = plt.get_cmap("tab10" if len(settings) <= 10 else "tab20")
     for index, ax in enumerate(axes.ravel()):
         if index >= len(panels):
@@ -58,11 +60,11 @@ def strength_plot(
             if panel in table.index:
                 ax.plot(list(STRENGTHS), table.loc[panel].to_numpy(dtype=float), marker="o", markersize=3,
                         linewidth=1.4, color=colours(k % colours.N), label=setting)
-        ax.set_title(CLASS_TITLES.get(panel, panel), fontsize=9, fontweight="bold" if panel == "Average" else None)
+        ax.set_title(vocab.title(panel), fontsize=9, fontweight="bold" if panel == "Average" else None)
         ax.set_xticks(list(STRENGTHS))
         ax.grid(alpha=0.3)
         ax.tick_params(labelsize=8)
-    label = ("repeatability (%)" if style.higher_is_better and style.scale == 100 else metric)
+    label = f"{metric} (%)" if style.factor == 100 else metric
     for ax in axes[:, 0]:
         ax.set_ylabel(label, fontsize=8)
     for ax in axes[-1, :]:
@@ -88,6 +90,7 @@ def detection_panels(
     shape_points: dict[str, np.ndarray],
     path: str | os.PathLike[str],
     strength: int = 5,
+    vocab: Vocabulary | None = None,
 ) -> Path | None:
     """The null shape and one transformed shape per class (at ``strength``, else the strongest there is), with points."""
     from shrecbench.core.bench.report.render import render_shapes
@@ -100,7 +103,8 @@ def detection_panels(
         score = (entry.strength <= strength, entry.strength if entry.strength <= strength else -entry.strength)
         if best is None or score > best[0]:
             entries[entry.klass] = (score, entry)
-    order = [c for c in CLASSES if c in entries] + sorted(set(entries) - set(CLASSES))
+    vocab = vocab or default_vocabulary()
+    order = vocab.ordered(entries)
     if not order and null_points is None:
         return None
     meshes = [dataset.load_null(null)]
@@ -109,6 +113,6 @@ def detection_panels(
     for klass in order:
         entry = entries[klass][1]
         meshes.append(dataset.load_shape(entry))
-        titles.append(f"{CLASS_TITLES.get(klass, klass)} {entry.strength}")
+        titles.append(f"{vocab.title(klass)} {entry.strength}")
         points.append(shape_points[entry.id])
     return render_shapes(meshes, path, titles=titles, points=points, columns=min(len(meshes), 5))

@@ -1,72 +1,56 @@
 """Tables in the layout of the SHREC'10 paper (its Tables 1-16).
 
-Per setting: rows are the nine transformation classes and their Average, columns the strengths
-``1, <=2, <=3, <=4, <=5``; the cell for class ``c`` and column ``<=s`` is the mean of the
-metric over every shape of class ``c`` with strength at most ``s`` (over all null shapes), and
-the Average row is the mean of the class rows, as in the paper. Repeatability is shown in
-percent, descriptor distance as is. The winners table names, per cell, the setting with the
-best value (highest repeatability, lowest distance).
+Per setting: rows are the registered transformation classes (in their registered order, with
+their registered titles; a class of the results that no plugin registers after them) and their Average, columns the strengths ``1, <=2, <=3, <=4, <=5``; the
+cell for class ``c`` and column ``<=s`` is the mean of the metric over every shape of class ``c``
+with strength at most ``s`` (over all null shapes), and the Average row is the mean of the class
+rows, as in the paper. Each kind of method is ranked by the first metric of the run that scores it,
+shown as that metric registered (percent or plain). The winners table names, per cell, the setting
+with the best value (in the metric's registered direction).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pandas as pd
 
-from shrecbench.core.bench.dataset import CLASS_TITLES, CLASSES, STRENGTHS
+from shrecbench.core.bench.dataset import STRENGTHS
+from shrecbench.core.bench.vocabulary import Vocabulary, default_vocabulary
 
 STRENGTH_COLUMNS = ["1"] + [f"\u2264{s}" for s in STRENGTHS[1:]]
 """The paper's column headers: strength 1, then cumulative up to 2, 3, 4 and 5."""
 
 AVERAGE = "Average"
 
-MAIN_METRIC = {"detector": "repeatability", "descriptor": "descriptor-distance"}
-"""The value each kind of method is ranked by."""
-
-HIGHER_IS_BETTER = {"repeatability": True, "descriptor-distance": False}
-
-
-@dataclass(frozen=True)
-class TableStyle:
-    """How a metric is shown: scale factor, decimals, direction."""
-
-    scale: float
-    decimals: int
-    higher_is_better: bool
-
-
-def style_of(metric: str) -> TableStyle:
-    if metric.startswith("repeatability"):
-        return TableStyle(100.0, 2, True)
-    return TableStyle(1.0, 2, HIGHER_IS_BETTER.get(metric, False))
-
-
-def _classes_in(frame: pd.DataFrame) -> list[str]:
-    present = set(frame["class"])
-    return list(CLASSES) + sorted(present - set(CLASSES))
-
-
-def paper_table(frame: pd.DataFrame, setting: str, metric: str | None = None) -> pd.DataFrame:
-    """The paper-layout table of one setting: classes and Average by ``1, <=2, ..., <=5`` (scaled for display)."""
+def main_metric(frame: pd.DataFrame, setting: str, vocab: Vocabulary | None = None) -> str:
+    """The value column the table of ``setting`` ranks (the first metric scoring its kind that it has)."""
     rows = frame[frame["setting"] == setting]
     if rows.empty:
         raise KeyError(f"no results for setting {setting!r}")
-    metric = metric or MAIN_METRIC[rows["kind"].iloc[0]]
+    return (vocab or default_vocabulary()).main_metric(rows["kind"].iloc[0], set(rows["metric"]))
+
+
+def paper_table(frame: pd.DataFrame, setting: str, metric: str | None = None,
+                vocab: Vocabulary | None = None) -> pd.DataFrame:
+    """The paper-layout table of one setting: classes and Average by ``1, <=2, ..., <=5`` (scaled for display)."""
+    vocab = vocab or default_vocabulary()
+    rows = frame[frame["setting"] == setting]
+    if rows.empty:
+        raise KeyError(f"no results for setting {setting!r}")
+    metric = metric or main_metric(frame, setting, vocab)
     rows = rows[rows["metric"] == metric]
-    style = style_of(metric)
-    values = rows.assign(value=pd.to_numeric(rows["value"]) * style.scale)
-    classes = _classes_in(frame)
-    table = pd.DataFrame(index=[CLASS_TITLES.get(c, c) for c in classes] + [AVERAGE], columns=STRENGTH_COLUMNS, dtype=float)
-    for c in classes:
+    style = vocab.style(metric)
+    values = rows.assign(value=pd.to_numeric(rows["value"]) * style.factor)
+    classes = vocab.ordered([*vocab.classes, *frame["class"]])
+    titles = [vocab.title(c) for c in classes]
+    table = pd.DataFrame(index=titles + [AVERAGE], columns=STRENGTH_COLUMNS, dtype=float)
+    for c, title in zip(classes, titles):
         of_class = values[values["class"] == c]
         for s, column in zip(STRENGTHS, STRENGTH_COLUMNS):
-            table.loc[CLASS_TITLES.get(c, c), column] = of_class.loc[of_class["strength"] <= s, "value"].mean()
+            table.loc[title, column] = of_class.loc[of_class["strength"] <= s, "value"].mean()
     table.loc[AVERAGE] = table.drop(index=AVERAGE).mean(axis=0, skipna=True)
-    extra = [CLASS_TITLES.get(c, c) for c in classes if c not in CLASSES]
-    empty_extra = [t for t in extra if table.loc[t].isna().all()]
-    return table.drop(index=empty_extra)
+    unknown = [vocab.title(c) for c in classes if c not in vocab.classes]
+    return table.drop(index=[t for t in unknown if table.loc[t].isna().all()])
 
 
 def average_points(frame: pd.DataFrame, setting: str) -> float:
@@ -87,8 +71,10 @@ def failures(frame: pd.DataFrame, setting: str | None = None) -> pd.DataFrame:
     return rows.drop_duplicates(["shape", "setting"])[["shape", "setting", "error"]].reset_index(drop=True)
 
 
-def caption(frame: pd.DataFrame, setting: str, number: int | None = None) -> str:
-    """A caption in the paper's words, with the average number of points (sparse methods)."""
+def caption(frame: pd.DataFrame, setting: str, number: int | None = None, metric: str | None = None,
+            vocab: Vocabulary | None = None) -> str:
+    """A caption in the paper's words (the ranked metric's registered title), with the average number of points."""
+    vocab = vocab or default_vocabulary()
     rows = frame[frame["setting"] == setting]
     kind, method, detector = rows["kind"].iloc[0], rows["method"].iloc[0], rows["detector"].iloc[0]
     named = setting if method == setting else f"{setting} ({method})"
@@ -97,12 +83,15 @@ def caption(frame: pd.DataFrame, setting: str, number: int | None = None) -> str
     failed = len(failures(frame, setting))
     total = rows["shape"].nunique()
     tail = f" Incomplete: {failed} of {total} shapes failed and are left out of its averages." if failed else ""
+    style = vocab.metric(metric or main_metric(frame, setting, vocab))
+    percent = ", in percent" if style is not None and style.display == "percent" else ""
     if kind == "detector":
-        return f"{prefix}Repeatability of {named}, in percent. Average number of detected points: {points:.0f}.{tail}"
+        head = style.caption(named) if style is not None else named
+        return f"{prefix}{head}{percent}. Average number of detected points: {points:.0f}.{tail}"
     on = f" based on features detected by {detector}" if isinstance(detector, str) and detector else " (dense)"
+    head = style.caption(named + on) if style is not None else named + on
     count = f" Average number of points: {points:.0f}." if np.isfinite(points) else ""
-    return (f"{prefix}Robustness of {named}{on} (average normalized L2 distance between descriptors at "
-            f"corresponding points).{count}{tail}")
+    return f"{prefix}{head}{percent}.{count}{tail}"
 
 
 INCOMPLETE = "*"
@@ -124,22 +113,24 @@ def common_shapes(frame: pd.DataFrame, settings: list[str]) -> set[str]:
     return shapes or set()
 
 
-def winners_table(frame: pd.DataFrame, settings: list[str], metric: str | None = None) -> pd.DataFrame:
+def winners_table(frame: pd.DataFrame, settings: list[str], metric: str | None = None,
+                  vocab: Vocabulary | None = None) -> pd.DataFrame:
     """Per cell, the best of ``settings`` (ties at the shown precision joined with '/'), like Tables 9 and 16.
 
     Settings are compared on the same shapes: the shapes every ranked setting finished. A
     setting that failed on some shapes is named with :data:`INCOMPLETE` appended; one that
     finished no shape at all is not ranked.
     """
-    kind = frame.loc[frame["setting"] == settings[0], "kind"].iloc[0]
+    vocab = vocab or default_vocabulary()
+    metric = metric or main_metric(frame, settings[0], vocab)
     ranked = [s for s in settings if ((frame["setting"] == s) & (frame["status"] == "ok")).any()]
     shapes = common_shapes(frame, ranked)
     same = frame[frame["shape"].isin(shapes)]
-    index = paper_table(frame, settings[0], metric).index
+    index = paper_table(frame, settings[0], metric, vocab).index
     if not ranked or same.empty:
         return pd.DataFrame("", index=index, columns=STRENGTH_COLUMNS, dtype=object)
-    tables = {s: paper_table(same, s, metric) for s in ranked}
-    style = style_of(metric or MAIN_METRIC[kind])
+    tables = {s: paper_table(same, s, metric, vocab) for s in ranked}
+    style = vocab.style(metric)
     names = {s: s + (INCOMPLETE if incomplete(frame, s) else "") for s in ranked}
     winners = winners_of(tables, style.decimals, style.higher_is_better, names)
     return winners.reindex(index=index, columns=STRENGTH_COLUMNS).fillna("")

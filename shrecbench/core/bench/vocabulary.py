@@ -1,0 +1,146 @@
+"""The benchmark's vocabulary, as the plugins register it: transformation classes and metric styles.
+
+Tables, plots, reports, the data-set generator and the runner take the transformation classes
+(their order and row titles) and how each metric is ranked and shown (which value it ranks,
+higher or lower is better, percent or plain, its caption) from here, never from a list of
+names: a class or a metric a third-party plugin registers takes part like a built-in one.
+
+A run records its vocabulary in ``run.json`` (:meth:`Vocabulary.to_json`), so a report of a
+results directory shows what the run registered even where those plugins are not installed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from shrecbench.core.errors import ParameterError
+
+if TYPE_CHECKING:
+    from shrecbench.core.plugin.registry import Registry
+
+
+@dataclass(frozen=True)
+class TableStyle:
+    """How a metric's values are shown: a display factor (100 for percent), decimals, direction."""
+
+    factor: float
+    decimals: int
+    higher_is_better: bool
+
+
+@dataclass(frozen=True)
+class MetricStyle:
+    """What a metric registered about ranking and showing its main value."""
+
+    name: str
+    scores: str
+    ranks: str
+    higher_is_better: bool
+    display: str
+    title: str = ""
+    """The head of a table caption: a noun phrase, or a phrase with ``{setting}``."""
+
+    @property
+    def style(self) -> TableStyle:
+        return TableStyle(100.0 if self.display == "percent" else 1.0, 2, self.higher_is_better)
+
+    def caption(self, setting: str) -> str:
+        """``title`` applied to ``setting``: ``"<title> of <setting>"`` unless the title places it."""
+        title = self.title or self.name
+        return title.replace("{setting}", setting) if "{setting}" in title else f"{title} of {setting}"
+
+
+PLAIN = TableStyle(1.0, 2, True)
+"""The style of a value no metric ranks."""
+
+
+@dataclass(frozen=True)
+class Vocabulary:
+    """Transformation classes in table order with their titles, and metric styles in the run's order."""
+
+    classes: tuple[str, ...] = ()
+    titles: Mapping[str, str] = field(default_factory=dict)
+    metrics: tuple[MetricStyle, ...] = ()
+
+    @classmethod
+    def of(cls, registry: "Registry", metrics: Sequence[str] | None = None) -> "Vocabulary":
+        """The vocabulary of ``registry``; ``metrics`` (names) first, in that order, when given."""
+        classes = [info.name for info in registry.ordered("transformation")]
+        titles = {info.name: getattr(info.facts, "title", info.name) for info in registry.ordered("transformation")}
+        known = [info.name for info in registry.ordered("metric")]
+        names = list(dict.fromkeys([*(metrics or []), *known]))
+        styles = []
+        for name in names:
+            info = registry.get("metric", name)
+            facts = info.facts
+            styles.append(MetricStyle(name, facts.scores, facts.ranks, facts.higher_is_better, facts.display,
+                                      facts.title))
+        return cls(tuple(classes), titles, tuple(styles))
+
+    # -- classes -------------------------------------------------------------------------------------
+
+    def title(self, klass: str) -> str:
+        """The row title of a class (its name if it registered none)."""
+        return self.titles.get(klass, klass)
+
+    def ordered(self, classes: Iterable[str]) -> list[str]:
+        """``classes`` in the registered order; unregistered ones after, by name."""
+        present = set(classes)
+        known = [c for c in self.classes if c in present]
+        return known + sorted(present - set(known))
+
+    # -- metrics -------------------------------------------------------------------------------------
+
+    def metric(self, column: str) -> MetricStyle | None:
+        """The metric whose ranked value is ``column`` (the first in this vocabulary's order)."""
+        return next((m for m in self.metrics if m.ranks == column), None)
+
+    def style(self, column: str) -> TableStyle:
+        """How a value column is shown: its metric's style, plain if no metric ranks it."""
+        metric = self.metric(column)
+        return metric.style if metric is not None else PLAIN
+
+    def main_metric(self, kind: str, available: Iterable[str] | None = None) -> str:
+        """The value column tables of ``kind`` rank: the first metric scoring ``kind`` (among
+        ``available`` columns, if given)."""
+        present = None if available is None else set(available)
+        for metric in self.metrics:
+            if metric.scores == kind and (present is None or metric.ranks in present):
+                return metric.ranks
+        raise ParameterError(f"no registered metric scores {kind}s" + ("" if present is None else
+                             f" among the values {', '.join(sorted(present)) or 'none'}"))
+
+    # -- run.json ------------------------------------------------------------------------------------
+
+    def to_json(self) -> dict[str, Any]:
+        return {"classes": [{"name": c, "title": self.title(c)} for c in self.classes],
+                "metrics": [asdict(m) for m in self.metrics]}
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> "Vocabulary":
+        classes = [dict(c) for c in data.get("classes", [])]
+        return cls(tuple(c["name"] for c in classes), {c["name"]: c.get("title", c["name"]) for c in classes},
+                   tuple(MetricStyle(**m) for m in data.get("metrics", [])))
+
+    def merged(self, other: "Vocabulary") -> "Vocabulary":
+        """This vocabulary, completed by ``other`` for the classes and metrics it lacks."""
+        classes = tuple(dict.fromkeys([*self.classes, *other.classes]))
+        names = {m.name for m in self.metrics}
+        return Vocabulary(classes, {**other.titles, **self.titles},
+                          self.metrics + tuple(m for m in other.metrics if m.name not in names))
+
+
+def default_vocabulary() -> Vocabulary:
+    """The vocabulary of the installed plugins."""
+    from shrecbench.core.plugin.registry import default_registry
+
+    return Vocabulary.of(default_registry())
+
+
+def of_run(run: Mapping[str, Any] | None) -> Vocabulary:
+    """The vocabulary a run recorded in ``run.json``, completed by the installed plugins'."""
+    installed = default_vocabulary()
+    recorded = (run or {}).get("vocabulary")
+    return Vocabulary.from_json(recorded).merged(installed) if recorded else installed
