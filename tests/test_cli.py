@@ -66,3 +66,42 @@ def test_installed_console_script_exits_nonzero_without_traceback(tmp_path):
     )
     assert result.returncode == 2
     assert "no such file" in result.stderr and "Traceback" not in result.stderr
+
+
+def _one_line_error(result):
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("Error: ") and "Traceback" not in result.output
+    return lines[0]
+
+
+def test_a_broken_builtin_plugin_stops_every_command_with_one_line(tmp_path, monkeypatch):
+    from shrecbench.core.plugin.registry import default_registry
+
+    (tmp_path / "fake_builtin_cli.py").write_text("raise ImportError('a compiled part is missing')\n")
+    info = tmp_path / "shrecbench-0.0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: shrecbench\nVersion: 0.0.1\n")
+    (info / "entry_points.txt").write_text("[shrecbench]\nbroken = fake_builtin_cli\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    default_registry.cache_clear()
+    try:
+        for command in (["list"], ["plugins"], ["evaluate", "-d", "random", "-o", str(tmp_path / "out")]):
+            line = _one_line_error(CliRunner().invoke(main, command))
+            assert "built-in plugin 'broken' (fake_builtin_cli): import failed: ImportError: a compiled part is missing" in line
+    finally:
+        default_registry.cache_clear()
+
+
+@pytest.mark.parametrize("module, body, problem", [
+    ("sb_no_such_module", None, "--plugin sb_no_such_module: cannot import it (ModuleNotFoundError: No module named"),
+    ("sb_raising_module", "raise RuntimeError('half-written')\n", "--plugin sb_raising_module: cannot import it (RuntimeError: half-written)"),
+    ("sb_bad_register", "from shrecbench.core import hookimpl\n@hookimpl\ndef shrecbench_register_detectors(register):\n"
+                        "    register('x', object, summary='', versoin='1')\n", "--plugin sb_bad_register: registration failed"),
+])
+def test_a_plugin_module_that_cannot_be_loaded_is_one_line_and_exit_2(tmp_path, monkeypatch, module, body, problem):
+    if body is not None:
+        (tmp_path / f"{module}.py").write_text(body)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    result = CliRunner().invoke(main, ["evaluate", "-d", "random", "--plugin", module, "-o", str(tmp_path / "out")])
+    assert problem in _one_line_error(result)

@@ -300,3 +300,47 @@ def test_hooks_are_called_with_the_arguments_they_declare():
     registry = Registry()
     assert registry.add_plugin(NoArguments(), "quiet")
     assert seen == ["called"]
+
+
+# -- built-in plugins are essential; SHRECBENCH_LOAD_PLUGINS -----------------------------------------
+
+def make_builtin(site, module, body, entry="broken"):
+    """A distribution named like shrecbench's own (first on sys.path, it stands for the built-ins)."""
+    make_distribution(site, "shrecbench", module, body, version="0.0.1", entry=entry)
+
+
+@pytest.mark.parametrize("body, problem", [
+    ("raise RuntimeError('boom at import')\n", "import failed: RuntimeError: boom at import"),
+    (textwrap.dedent("""
+        from shrecbench.core import hookimpl
+        @hookimpl
+        def shrecbench_register_detectors(register):
+            register('x', object, sumary='typo', version='1')
+        """), "registration failed: PluginError: detector 'x'"),
+])
+def test_a_builtin_plugin_that_fails_stops_discovery_with_its_error(site, body, problem):
+    make_builtin(site, "fake_builtin", body)
+    with pytest.raises(PluginError) as info:
+        discover(site)
+    message = str(info.value)
+    assert message.startswith("built-in plugin 'broken' (fake_builtin): ") and problem in message
+    assert "\n" not in message
+
+
+def test_load_plugins_selects_entry_points_by_name(monkeypatch):
+    monkeypatch.setenv("SHRECBENCH_LOAD_PLUGINS", "baseline, metrics")
+    registry = Registry.discover()
+    assert registry.names("detector") == ["fps", "random"]
+    assert "repeatability" in registry.names("metric") and registry.names("transformation") == []
+    assert {name for name, _, _ in registry.loaded} == {"baseline", "metrics"}
+    monkeypatch.setenv("SHRECBENCH_LOAD_PLUGINS", "")
+    assert Registry.discover().loaded == []
+    monkeypatch.delenv("SHRECBENCH_LOAD_PLUGINS")
+    assert {"baseline", "metrics", "transformations"} <= {name for name, _, _ in Registry.discover().loaded}
+
+
+def test_a_load_plugins_selection_can_leave_a_broken_builtin_out(site, monkeypatch):
+    make_builtin(site, "fake_builtin", "raise RuntimeError('boom')\n")
+    monkeypatch.setenv("SHRECBENCH_LOAD_PLUGINS", "fake_top")
+    make_distribution(site, "fake-top", "fake_top", PLUGIN_SOURCE.format(name="top"))
+    assert discover(site).names("detector") == ["top"]

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 
 import click
 
 from shrecbench.core.plugin.protocols import KINDS
 from shrecbench.core.plugin.registration import MetricFacts, TransformationFacts
-from shrecbench.core.plugin.registry import PluginInfo, default_registry
+from shrecbench.core.plugin.registry import LOAD_PLUGINS_ENV, PluginInfo, default_registry
 
 _PLURAL = {k + "s": k for k in KINDS}
 
@@ -65,13 +66,17 @@ def plugins_command(as_json: bool) -> None:
     """Show which plugins loaded, which failed and why, and name conflicts."""
     registry = default_registry()
     conflicts = {f"{k}:{n}": [i.distribution for i in infos] for (k, n), infos in registry.conflicts().items()}
+    selection = os.environ.get(LOAD_PLUGINS_ENV)
     if as_json:
         click.echo(json.dumps({
+            "selection": selection,
             "loaded": [{"plugin": p, "distribution": d, "version": v} for p, d, v in registry.loaded],
             "failed": [{"plugin": f.plugin, "distribution": f.distribution, "error": f.error} for f in registry.failures],
             "conflicts": conflicts,
         }, indent=2))
         return
+    if selection is not None:
+        click.echo(f"{LOAD_PLUGINS_ENV}={selection!r}: only the plugins it names are loaded")
     click.secho("Loaded", bold=True)
     for plugin, dist, version in registry.loaded:
         click.echo(f"  {plugin}  ({dist} {version})")

@@ -234,20 +234,25 @@ def announce(shape: str, setting: str) -> None:
         announcer((shape, setting))
 
 def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
-    """A fresh registry of the installed plugins plus the importable modules ``plugins``."""
+    """A fresh registry of the installed plugins plus the importable modules ``plugins``.
+
+    A module of ``plugins`` that cannot be imported or fails to register is a :class:`PluginError`
+    naming it (it was asked for by name), not a skipped plugin.
+    """
     import importlib
 
-    from shrecbench.core.plugin.registry import Registry
-
     from shrecbench.core.errors import PluginError
+    from shrecbench.core.plugin.registry import Registry
 
     registry = Registry.discover()
     for name in plugins:
         try:
             module = importlib.import_module(name)
-        except ImportError as exc:
-            raise PluginError(f"--plugin {name}: cannot import it ({exc})") from None
-        registry.add_plugin(module, name)
+        except Exception as exc:  # noqa: BLE001 - any import error is the user's module's
+            text = str(exc).strip().splitlines()
+            raise PluginError(f"--plugin {name}: cannot import it ({type(exc).__name__}: {text[0] if text else ''})") from None
+        if not registry.add_plugin(module, name):
+            raise PluginError(f"--plugin {name}: {registry.failures[-1].error}")
     return registry
 
 

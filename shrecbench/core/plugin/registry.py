@@ -1,9 +1,14 @@
-"""The plugin manager: discovers plugins through the ``shrecbench`` entry-point group, guarded.
+"""The plugin manager: discovers plugins through the ``shrecbench`` entry-point group.
 
-Every entry point is imported and its hooks are called under a guard: a plugin that fails to
-import or to register is recorded in :attr:`Registry.failures` and skipped, never fatal. Two
-plugins claiming one name make that name unusable (using it raises an error naming both
+Built-in plugins (the ``shrecbench`` distribution's) are essential: one that fails to import or to
+register raises a :class:`PluginError` naming it, so no command runs with fewer methods than it
+should. A third-party plugin that fails is recorded in :attr:`Registry.failures` and skipped, never
+fatal. Two plugins claiming one name make that name unusable (using it raises an error naming both
 distributions) rather than letting load order decide silently.
+
+``SHRECBENCH_LOAD_PLUGINS=a,b`` (as ``LLM_LOAD_PLUGINS`` and ``DATASETTE_LOAD_PLUGINS`` do) loads
+only the entry points named ``a`` and ``b``, built-in ones included only if named; set and empty,
+it loads none.
 
 A registry holds no process-global state; :func:`default_registry` memoizes one per process for
 convenience, and a worker process (or a cluster worker) builds its own the same way.
@@ -14,6 +19,8 @@ from __future__ import annotations
 import difflib
 import importlib
 import importlib.metadata as metadata
+import logging
+import os
 import traceback
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass
@@ -35,6 +42,11 @@ from shrecbench.core.plugin.registration import (
 )
 
 ENTRY_POINT_GROUP = "shrecbench"
+
+LOAD_PLUGINS_ENV = "SHRECBENCH_LOAD_PLUGINS"
+"""Names of the entry points to load (comma-separated); unset: every installed one."""
+
+log = logging.getLogger(__name__)
 
 BUILTIN_DISTRIBUTION = "shrecbench"
 """The distribution of the built-in plugins: they are essential (a failure to load one stops the
@@ -154,23 +166,27 @@ class Registry:
 
     @classmethod
     def discover(cls, entry_points: Iterable[metadata.EntryPoint] | None = None) -> "Registry":
-        """A registry of every plugin the ``shrecbench`` entry-point group lists."""
+        """A registry of every plugin the ``shrecbench`` entry-point group lists (or ``entry_points``),
+        as selected by ``$SHRECBENCH_LOAD_PLUGINS``; a built-in plugin that fails raises :class:`PluginError`."""
         registry = cls()
         if entry_points is None:
             entry_points = metadata.entry_points(group=ENTRY_POINT_GROUP)
-        for ep in sorted(entry_points, key=lambda e: (e.dist.name if e.dist else "", e.name)):
+        for ep in sorted(selected(entry_points), key=lambda e: (e.dist.name if e.dist else "", e.name)):
             dist = ep.dist.name if ep.dist is not None else "(unknown distribution)"
             version = ep.dist.version if ep.dist is not None else "0"
+            essential = dist == BUILTIN_DISTRIBUTION
             try:
                 plugin = ep.load()
             except BaseException as exc:  # a broken third-party plugin must not take the tool down
                 if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                     raise
-                registry.failures.append(
-                    LoadFailure(ep.name, dist, f"import failed: {exc.__class__.__name__}: {exc}", traceback.format_exc())
-                )
+                error = f"import failed: {exc.__class__.__name__}: {_first_line(exc)}"
+                if essential:
+                    raise PluginError(f"built-in plugin {ep.name!r} ({ep.value}): {error}") from None
+                registry.failures.append(LoadFailure(ep.name, dist, error, traceback.format_exc()))
                 continue
-            registry.add_plugin(plugin, ep.name, dist, version)
+            if not registry.add_plugin(plugin, ep.name, dist, version) and essential:
+                raise PluginError(f"built-in plugin {ep.name!r} ({ep.value}): {registry.failures[-1].error}")
         return registry
 
     def add_plugin(self, plugin: Any, name: str, distribution: str = "(local)", version: str = "0") -> bool:
@@ -199,9 +215,9 @@ class Registry:
                         impl.function(**{arg: arguments[arg] for arg in impl.argnames})
         except Exception as exc:
             self.pm.unregister(plugin)
-            self.failures.append(
-                LoadFailure(name, distribution, f"registration failed: {exc.__class__.__name__}: {exc}", traceback.format_exc())
-            )
+            self.failures.append(LoadFailure(name, distribution,
+                                             f"registration failed: {exc.__class__.__name__}: {_first_line(exc)}",
+                                             traceback.format_exc()))
             return False
         for info in staged:
             key = (info.kind, info.name)
@@ -279,6 +295,25 @@ class Registry:
     def _check_kind(kind: str) -> None:
         if kind not in KINDS:
             raise PluginError(f"unknown plugin kind {kind!r}; kinds are {', '.join(KINDS)}")
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else ""
+
+
+def selected(entry_points: Iterable[metadata.EntryPoint]) -> list[metadata.EntryPoint]:
+    """The entry points ``$SHRECBENCH_LOAD_PLUGINS`` names (all when it is unset, none when it is empty)."""
+    entry_points = list(entry_points)
+    wanted = os.environ.get(LOAD_PLUGINS_ENV)
+    if wanted is None:
+        return entry_points
+    names = {n.strip() for n in wanted.split(",") if n.strip()}
+    unknown = names - {ep.name for ep in entry_points}
+    if unknown:
+        log.warning("%s names %s, which no installed plugin's entry point is called", LOAD_PLUGINS_ENV,
+                    ", ".join(sorted(unknown)))
+    return [ep for ep in entry_points if ep.name in names]
 
 
 @lru_cache(maxsize=1)
