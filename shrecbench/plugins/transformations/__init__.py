@@ -12,9 +12,6 @@ from shrecbench.core import hookimpl
 
 from . import holes, isometry, localscale, microholes, noise, sampling, scale, shotnoise, topology
 
-VERSION = "1.1"
-"""Version of the transformation algorithms; recorded in every data set's manifest."""
-
 CLASSES = {
     "isometry": (isometry.Isometry, isometry, "Isometry", {}),
     "topology": (topology.Topology, topology, "Topology", {"welded_vertices": list}),
@@ -26,11 +23,12 @@ CLASSES = {
     "noise": (noise.Noise, noise, "Noise", {}),
     "shotnoise": (shotnoise.ShotNoise, shotnoise, "Shot noise", {}),
 }
-"""Name: (factory, module, title, typed facts of its output), in the order of the paper's tables."""
+"""Name: (factory, module, title, typed facts of its output), in the order of the paper's tables; each
+module declares its class's ``SUMMARY``, ``PARAMS`` and algorithm ``VERSION``."""
 
 
 @hookimpl
 def shrecbench_register_transformations(register):  # type: ignore[no-untyped-def]
     for order, (name, (factory, module, title, carries)) in enumerate(CLASSES.items(), 1):
-        register(name, factory, summary=module.SUMMARY, params=module.PARAMS, version=VERSION,
+        register(name, factory, summary=module.SUMMARY, params=module.PARAMS, version=module.VERSION,
                  title=title, order=order, carries=carries)

@@ -20,6 +20,8 @@ PARAMS = [
     Param("tries", int, 30, "random centres tried per hole before giving up on it", low=1),
 ]
 SUMMARY = "big holes: s holes of geodesic radius growing with the strength s"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 def cut(null: Mesh, removed: np.ndarray) -> tuple[TransformedShape, float]:

@@ -23,6 +23,8 @@ PARAMS = [
     Param("iterations", int, 20, "as-rigid-as-possible iterations (open3d)", low=1),
 ]
 SUMMARY = "isometry: the shape's other poses, else as-rigid-as-possible bends of its protrusions (5 versions)"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 TRIES = 6
 """Random bends tried per protrusion before it is left straight."""

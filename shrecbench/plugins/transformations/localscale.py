@@ -21,6 +21,8 @@ PARAMS = [
           low=0, high=1, high_open=True),
 ]
 SUMMARY = "local scale: a region around a random point scaled by 1 + step * s, with a smooth fall-off"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 def local_scale_weights(distance: np.ndarray, radius: float, plateau: float) -> np.ndarray:

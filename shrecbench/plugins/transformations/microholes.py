@@ -21,6 +21,8 @@ PARAMS = [
           "strength s uses (s + 1) / 2 times it", low=0, low_open=True),
 ]
 SUMMARY = "micro holes: many holes a few triangles wide, number and size growing with the strength"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 class MicroHoles:

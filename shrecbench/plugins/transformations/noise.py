@@ -19,6 +19,8 @@ PARAMS = [
           choices=("isotropic", "normal")),
 ]
 SUMMARY = "additive Gaussian noise, variance proportional to the strength (in TOSCA units of the shape's size)"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 def noise_sigma(strength: int, sigma: float, unit: float) -> float:

@@ -22,6 +22,8 @@ PARAMS = [
           "keeping a subset of the null shape's vertices (the paper: 'less than 20% of the original points')"),
 ]
 SUMMARY = "down-sampling by quadric edge collapse, to 15% of the vertices at strength 5; nearest-vertex ground truth"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 def kept_fractions(keep_at_1: float, keep_at_5: float) -> tuple[float, ...]:

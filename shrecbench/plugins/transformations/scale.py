@@ -15,6 +15,8 @@ PARAMS = [
     Param("largest", float, 2.0, "scale factor at strength 5 (strengths between are spaced evenly)", low=0, low_open=True),
 ]
 SUMMARY = "global scaling by 0.5, 0.875, 1.25, 1.625, 2 for strengths 1-5 (the factor is in info['scale'])"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 def scale_factor(strength: int, smallest: float = 0.5, largest: float = 2.0) -> float:

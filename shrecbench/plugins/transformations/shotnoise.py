@@ -22,6 +22,8 @@ PARAMS = [
           choices=("area", "vertex")),
 ]
 SUMMARY = "shot noise: a growing fraction of the vertices displaced far outwards along the normal"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 
 class ShotNoise:

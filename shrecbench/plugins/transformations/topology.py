@@ -39,6 +39,8 @@ PARAMS = [
           "(edge-path distance, certified by a landmark lower bound)", low=1),
 ]
 SUMMARY = "topology: facing triangles close in space but far along the surface welded together (a new handle each)"
+VERSION = "1.1"
+"""This class's algorithm version (in every shape's manifest entry): bump it when its output changes."""
 
 LANDMARKS = 32
 
