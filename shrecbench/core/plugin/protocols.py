@@ -134,9 +134,14 @@ class ShapePair:
 class Metric(Protocol):
     """Scores a method on a pair: ``compute(pair, null_output, shape_output) -> {name: value}``.
 
-    ``applies_to`` says which kind of method it scores (``"detector"`` or ``"descriptor"``). The
-    returned mapping holds the metric's main value under the metric's own name plus any
-    secondary figures (e.g. the two directions of a symmetric score, the number of pairs).
+    ``applies_to`` says which kind of method it scores (``"detector"`` or ``"descriptor"``; the
+    registration's ``scores`` must agree). The returned mapping holds the metric's main value
+    (the registration's ``ranks``, by default the metric's own name) plus any secondary figures
+    (e.g. the two directions of a symmetric score, the number of pairs).
+
+    Optional: ``prepare_null(null_ctx, null_output)``, called once per null shape and method
+    before that null's pairs are scored, computes (into the null shape's context) what every
+    pair will ask for; the runner calls it when the metric has it.
     """
 
     applies_to: Literal["detector", "descriptor"]
