@@ -35,6 +35,7 @@ import numpy as np
 
 from shrecbench.core.bench.dataset import MANIFEST, STRENGTHS
 from shrecbench.core.errors import DatasetError
+from shrecbench.core.geometry.basic import edge_face_counts
 from shrecbench.core.geometry.io import read_mesh, write_mesh
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.geometry.validate import inspect_mesh
@@ -57,6 +58,16 @@ def cache_root() -> Path:
     """``$SHRECBENCH_CACHE`` if set, else ``~/.cache/shrecbench``."""
     env = os.environ.get("SHRECBENCH_CACHE")
     return Path(env).expanduser() if env else Path.home() / ".cache" / "shrecbench"
+
+
+def run_cache_root() -> Path:
+    """Where runs keep shape quantities and finished results by content, for every later run to reuse.
+
+    ``$SHRECBENCH_RUN_CACHE`` if set, else ``cache_root()/runs``. Safe to delete at any time (it
+    only costs recomputation); entries are keyed by content and by the versions of the methods.
+    """
+    env = os.environ.get("SHRECBENCH_RUN_CACHE")
+    return Path(env).expanduser() if env else cache_root() / "runs"
 
 
 def sample_mesh_dir() -> Path:
@@ -96,8 +107,7 @@ def normalize(mesh: Mesh, diagonal: float = DIAGONAL) -> Mesh:
 
 def boundary_edge_count(faces: np.ndarray) -> int:
     """How many edges belong to a single face (0 for a closed surface)."""
-    edges = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
-    return int((np.unique(edges, axis=0, return_counts=True)[1] == 1).sum())
+    return int((edge_face_counts(faces)[1] == 1).sum())
 
 
 def check_usable(mesh: Mesh) -> None:
@@ -162,13 +172,13 @@ def _is_complete(dataset: Path) -> bool:
     shapes = manifest.get("shapes", [])
     if not manifest.get("complete") or manifest.get("seed") != SEED:
         return False
-    from shrecbench.core.bench.dataset import _jsonable
+    from shrecbench.core.geometry.jsonsafe import jsonable
     from shrecbench.core.plugin.registry import default_registry
 
     classes = default_registry().ordered("transformation")
     if len(shapes) != len(SAMPLES) * len(classes) * len(STRENGTHS):
         return False
-    current = {info.name: (info.version, _jsonable(info.resolve({}))) for info in classes}
+    current = {info.name: (info.version, jsonable(info.resolve({}))) for info in classes}
     return all((s["plugin"].get("version"), s["params"]) == current.get(s["class"]) for s in shapes)
 
 

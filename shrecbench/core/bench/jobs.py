@@ -16,8 +16,6 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from shrecbench.core.errors import DatasetError, ParameterError
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.plugin.protocols import MethodOutput
@@ -26,6 +24,7 @@ from shrecbench.core.plugin.validate import check_descriptors, check_points
 if TYPE_CHECKING:
     from shrecbench.core.geometry.context import ShapeContext
     from shrecbench.core.bench.dataset import ShapeEntry
+    from shrecbench.core.bench.store import ResultsStore
     from shrecbench.core.plugin.registry import Registry
 
 log = logging.getLogger(__name__)
@@ -142,6 +141,14 @@ class RunConfig:
     """BLAS/OpenMP threads for the job (threadpoolctl); ``None`` leaves the process default."""
     retry_failed: bool = False
     """Recompute methods that failed on a null shape instead of reusing the stored failure."""
+    results_cache: str | None = None
+    """The shared results cache (units and null outputs by key, across runs); ``None`` for none."""
+
+    def open_store(self) -> "ResultsStore":
+        """The run's results store, with its shared results cache."""
+        from shrecbench.core.bench.store import ResultsStore
+
+        return ResultsStore(self.store, self.results_cache)
 
 
 @dataclass(frozen=True)
@@ -214,8 +221,22 @@ def null_key(null_hash: str, identity: dict[str, Any]) -> str:
     return digest({"null": null_hash, "method": identity})
 
 
-def unit_key(shape_hash: str, null_hash: str, identity: dict[str, Any], metrics: list[dict[str, Any]]) -> str:
-    return digest({"shape": shape_hash, "null": null_hash, "method": identity, "metrics": metrics})
+def unit_key(shape_hash: str, null_hash: str, identity: dict[str, Any], metrics: list[dict[str, Any]],
+             generated: dict[str, Any] | None = None) -> str:
+    """The key of a (shape, method) unit: everything its record depends on, by content.
+
+    ``generated`` are the facts of the shape's generation besides its mesh (class, strength,
+    seed, parameters, info: they fix the ground truth and the pair facts), so equal keys mean
+    equal records even across data sets and results directories.
+    """
+    return digest({"shape": shape_hash, "null": null_hash, "method": identity, "metrics": metrics,
+                   "generated": generated or {}})
+
+
+def generation_facts(entry: "ShapeEntry") -> dict[str, Any]:
+    """What besides its mesh determines a transformed shape's units (see :func:`unit_key`)."""
+    return {"class": entry.klass, "strength": entry.strength, "seed": entry.seed, "params": entry.params,
+            "info": entry.info}
 
 
 # -- execution ----------------------------------------------------------------------------------------
@@ -244,8 +265,14 @@ def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
     from shrecbench.core.errors import PluginError
     from shrecbench.core.plugin.registry import Registry
 
+    from shrecbench.core.bench import inprocess
+
     registry = Registry.discover()
     for name in plugins:
+        local = inprocess.get(name)
+        if local is not None:  # registered in this process (shrecbench.register_plugin), not importable
+            registry.add_plugin(local, name)
+            continue
         try:
             module = importlib.import_module(name)
         except Exception as exc:  # noqa: BLE001 - any import error is the user's module's
@@ -321,12 +348,11 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
     from shrecbench.core.geometry.context import ShapeContext
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.executors import limited_threads
-    from shrecbench.core.bench.store import ResultsStore
 
     config = job.config
     with limited_threads(config.threads):
         registry = build_registry(config.plugins)
-        store = ResultsStore(config.store)
+        store = config.open_store()
         dataset = Dataset.open(config.dataset)
         null_hash = dataset.nulls[job.null].hash
         mesh = dataset.load_null(job.null)
@@ -369,13 +395,12 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.executors import limited_threads
     from shrecbench.core.plugin.protocols import ShapePair
-    from shrecbench.core.bench.store import ResultsStore
 
     config = job.config
     records: list[dict[str, Any]] = []
     with limited_threads(config.threads):
         registry = build_registry(config.plugins)
-        store = ResultsStore(config.store)
+        store = config.open_store()
         dataset = Dataset.open(config.dataset)
         entry = next((s for s in dataset.shapes if s.id == job.shape), None)
         if entry is None:

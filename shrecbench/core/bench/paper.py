@@ -23,7 +23,7 @@ them, and :func:`check_registered` says which are missing.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from importlib import resources
 from typing import TYPE_CHECKING
 
@@ -84,20 +84,20 @@ def _read(file: str) -> pd.DataFrame:
         return pd.read_csv(handle)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _settings() -> tuple[PaperSetting, ...]:
     rows = _read(SETTINGS_FILE)
     return tuple(PaperSetting(str(r.name), str(r.kind), str(r.spec), int(r.table), str(r.metric), bool(r.dense))
                  for r in rows.itertuples(index=False))
 
 
-@lru_cache(maxsize=None)
+@cache
 def _classes() -> tuple[PaperClass, ...]:
     rows = _read(CLASSES_FILE).sort_values("order")
     return tuple(PaperClass(str(r[1]), str(r.title), int(r.figure)) for r in rows.itertuples(index=False))
 
 
-@lru_cache(maxsize=None)
+@cache
 def findings_data() -> tuple[PaperFinding, ...]:
     """The paper's findings as rules (``rule`` has ``{last}`` for the column ``<=5``)."""
     rows = _read(FINDINGS_FILE)
@@ -166,12 +166,12 @@ def select(settings: list[str] | tuple[str, ...] | None) -> list[PaperSetting]:
     return [s for s in SETTINGS if s.name in settings]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _published() -> pd.DataFrame:
     return _read(TABLES_FILE)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _winners() -> pd.DataFrame:
     return _read(WINNERS_FILE)
 

@@ -15,7 +15,8 @@ from shrecbench.core.bench.dataset import Dataset
 from shrecbench.core.errors import DatasetError, ShrecbenchError
 from shrecbench.core.bench.store import ResultsStore, read_table, slug
 from shrecbench.core.bench import vocabulary
-from shrecbench.core.bench.report import plots, tables
+from shrecbench.core.bench.report import confidence, plots, tables
+from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
 
 log = logging.getLogger(__name__)
 
@@ -30,6 +31,9 @@ class Table:
     kind: str = ""
     higher_is_better: bool = True
     """The ranked metric's direction (the HTML shades the best values green)."""
+    low: pd.DataFrame | None = None
+    high: pd.DataFrame | None = None
+    """The cells' interval bounds (as ``frame``), from :mod:`~shrecbench.core.bench.report.confidence`."""
 
 
 @dataclass
@@ -115,8 +119,16 @@ def build(
     renderings: bool = True,
     render_strength: int = 5,
     title: str = "shrecbench report",
+    n_boot: int = N_BOOT,
+    seed: int = SEED,
 ) -> Report:
-    """Tables, plots and renderings of a results table; figures are written into ``figures``."""
+    """Tables, plots and renderings of a results table; figures are written into ``figures``.
+
+    Every cell carries its 95% two-level bootstrap interval (``n_boot`` resamples, ``seed``);
+    a winners cell names a tie where the best's paired difference with the runner-up is not
+    significant (docs/statistics.md).
+    """
+    confidence.check_bootstrap(n_boot, LEVEL)
     run = run or {}
     if frame.empty:
         raise ShrecbenchError("the results table is empty: nothing to report")
@@ -142,19 +154,25 @@ def build(
         section = Section(heading, kind)
         for setting in settings:
             number += 1
-            section.tables.append(Table(number, tables.caption(frame, setting, number, metric, vocab),
-                                        tables.paper_table(frame, setting, metric, vocab), setting=setting, kind=kind,
-                                        higher_is_better=better))
+            table = tables.paper_table(frame, setting, metric, vocab)
+            bounds = confidence.interval_table(frame, setting, metric, n_boot, seed, vocab=vocab)
+            section.tables.append(Table(number, tables.caption(frame, setting, number, metric, vocab), table,
+                                        setting=setting, kind=kind, higher_is_better=better,
+                                        low=bounds.low.reindex_like(table), high=bounds.high.reindex_like(table)))
         if len(settings) > 1:
             number += 1
             what = "feature detection" if kind == "detector" else "feature description"
             section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
-                                            f"and strengths. {tables.winners_note(frame, settings)}",
-                                    tables.winners_table(frame, settings, metric, vocab), higher_is_better=better)
+                                            f"and strengths. {tables.winners_note(frame, settings)} "
+                                            f"{confidence.tie_note(LEVEL, n_boot)}",
+                                    confidence.winners_table(frame, settings, metric, n_boot, seed, vocab=vocab),
+                                    higher_is_better=better)
         plot_path = figures / f"{kind}s-by-strength.png"
+        bands = {s: confidence.interval_table(frame, s, metric, n_boot, seed, layout=confidence.PER_STRENGTH, vocab=vocab)
+                 for s in settings}
         named = metric[:1].upper() + metric[1:].replace("-", " ")
         plots.strength_plot(frame, settings, metric, plot_path, title=f"{named} against strength (mean per strength)",
-                            vocab=vocab)
+                            bands={s: (b.low, b.high) for s, b in bands.items()}, vocab=vocab)
         section.plot = f"{figures.name}/{plot_path.name}"
         if dataset is not None and store is not None:
             rendered = set(frame.loc[frame["kind"] == "detector", "setting"])
@@ -181,6 +199,8 @@ def build(
         ("Metrics", "; ".join(f"{m['name']} {json.dumps(m.get('params', {}), sort_keys=True)}" for m in run.get("metrics", []))
          or ", ".join(sorted(set(frame["metric"])))),
         ("Failed units", str(len(tables.failures(frame)))),
+        ("Intervals", (f"{LEVEL:.0%} two-level bootstrap over null and transformed shapes, {n_boot} resamples, "
+                       f"seed {seed} (docs/statistics.md)")),
     ]
     radius = radius_fact(frame)
     if radius:
