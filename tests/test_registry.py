@@ -215,6 +215,18 @@ def test_a_keyword_of_another_kind_is_refused():
     assert "has no keyword 'detector'" in error and "a detector takes: name, factory, summary, version" in error
 
 
+def test_only_name_and_factory_are_positional():
+    from shrecbench.core import hookimpl
+
+    class Positional:
+        @staticmethod
+        @hookimpl
+        def shrecbench_register_detectors(register):
+            register("two", Two, "a summary", "1")
+
+    assert "register() takes name and factory positionally" in failure_of(Positional())
+
+
 def test_the_algorithm_version_is_required():
     error = failure_of(registering("shrecbench_register_detectors", two=dict(factory=Two, summary="x", params=A)))
     assert "needs the keyword 'version'" in error

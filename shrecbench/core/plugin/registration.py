@@ -218,6 +218,10 @@ class Registrar:
             hint = f"; did you mean {close[0]!r}?" if close else ""
             return (f"{label}: register() has no keyword {unknown[0]!r}{hint} "
                     f"(a {self.kind} takes: {', '.join(known)})")
+        positional = [p.name for p in self.__signature__.parameters.values() if p.kind is p.POSITIONAL_OR_KEYWORD]
+        if given > len(positional):
+            return (f"{label}: register() takes {' and '.join(positional)} positionally; give the rest as keywords "
+                    f"(a {self.kind} takes: {', '.join(known)})")
         required = [p.name for p in self.__signature__.parameters.values() if p.default is inspect.Parameter.empty]
         missing = [p for i, p in enumerate(required) if p not in kwargs and i >= given]
         if missing:
