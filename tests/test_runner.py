@@ -329,3 +329,21 @@ def test_resume_keys_on_the_algorithm_version_not_the_package_version(tmp_path, 
     assert set(bumped.loc[bumped["setting"] == "every", "shrecbench_version"]) == {"99.0.0"}
     random_rows = bumped[bumped["setting"] == "random:count=20"].reset_index(drop=True)
     pd.testing.assert_frame_equal(random_rows, first[first["setting"] == "random:count=20"].reset_index(drop=True))
+
+
+def test_metric_settings_take_the_method_syntax():
+    from shrecbench.core import ParameterError, Registry
+    from shrecbench.core.bench.jobs import metric_identity
+    from shrecbench.core.bench.runner import metric_specs
+
+    registry = Registry.discover()
+    specs = metric_specs(registry, ["repeatability:radius=3,ball=shape", "descriptor-distance"])
+    params = metric_identity(specs[0], registry)["params"]
+    assert params["radius"] == 3.0 and params["ball"] == "shape" and params["radius_unit"] == "tosca"
+    assert [s.label for s in specs] == ["repeatability:ball=shape,radius=3", "descriptor-distance"]
+    with pytest.raises(ParameterError, match="metric 'repeatability' has no parameter 'radus'"):
+        metric_specs(registry, ["repeatability:radus=3"])
+    with pytest.raises(ParameterError, match="metrics given twice: repeatability"):
+        metric_specs(registry, ["repeatability", "repeatability:radius=3"])
+    default = [s.name for s in metric_specs(registry, None)]
+    assert default.index("descriptor-distance") < default.index("descriptor-matching")  # built-ins, by name
