@@ -86,7 +86,7 @@ def evaluate(
     importable module names, or plugin objects registered here with :func:`register_plugin`.
     A run using an in-process plugin runs in this process and needs ``jobs=1``. Every other
     keyword goes to :func:`shrecbench.core.bench.runner.evaluate` (``classes``, ``strengths``,
-    ``nulls``, ``metrics``, ``radius``, ``resume``, ``progress``, ...).
+    ``nulls``, ``metrics`` as ``"NAME:K=V,..."`` settings, ``resume``, ``progress``, ...).
     """
     from shrecbench.core.bench.runner import evaluate as run
 

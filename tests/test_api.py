@@ -93,7 +93,7 @@ class Highest:
 class Toy:
     @hookimpl
     def shrecbench_register_detectors(self, register):
-        register("toy-top", Highest, summary="highest vertices", params=[Param("count", int, 10, "points", low=1)])
+        register("toy-top", Highest, version="1", summary="highest vertices", params=[Param("count", int, 10, "points", low=1)])
 
 
 def test_an_in_process_plugin_runs_in_this_process_only(tiny, tmp_path, clean_plugins):
@@ -126,19 +126,21 @@ class Nothing:
 class TakesH1:
     @hookimpl
     def shrecbench_register_detectors(self, register):
-        register("H1", Highest, summary="a second H1", params=[Param("count", int, 10, "points")])
+        register("H1", Highest, version="1", summary="a second H1", params=[Param("count", int, 10, "points")])
 
 
 class Broken:
     @hookimpl
     def shrecbench_register_detectors(self, register):
-        register("broken", Highest, summary="x", params=[Param("count", int, 10, "points")], preset={"nope": 1})
+        register("broken", Highest, version="1", summary="x", params=[Param("count", int, 10, "points")],
+                 presets={"B1": {"nope": 1}})
 
 
 @pytest.mark.parametrize("plugin, message", [
     (Nothing(), "plugin 'Nothing' registers nothing"),
     (TakesH1(), "plugin 'TakesH1' registers names another plugin has: detector 'H1'"),
-    (Broken(), "plugin 'Broken': registration failed: PluginError: detector 'broken': preset sets undeclared"),
+    (Broken(), "plugin 'Broken': registration failed: PluginError: detector 'broken' (Broken): preset 'B1' sets "
+               "undeclared"),
 ])
 def test_a_plugin_that_cannot_be_registered_is_a_clear_error(plugin, message, clean_plugins):
     with pytest.raises(PluginError, match=message.replace("(", r"\(").replace(")", r"\)")):

@@ -10,10 +10,13 @@ from click.testing import CliRunner
 
 from shrecbench.cli import main
 from shrecbench.core import Mesh, Param, Registry, hookimpl, read_mesh, write_mesh
-from shrecbench.core.bench.dataset import CLASSES, Dataset, shape_seed
+from shrecbench.core.bench.dataset import Dataset, shape_seed
 from shrecbench.core.bench.default_data import default_dataset, default_null_shapes
 from shrecbench.core.bench.generate import find_null_shapes, generate_dataset, natural_key
 from shrecbench.core.geometry.validate import inspect_mesh
+
+CLASSES = ("isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
+"""The built-in transformation classes, in the order they register (the paper's)."""
 
 
 @pytest.fixture(scope="module")
@@ -141,7 +144,7 @@ class FlakyPlugin:
     @staticmethod
     @hookimpl
     def shrecbench_register_transformations(register):
-        register("scale", Flaky, summary="fails at strength 2", params=[Param("size", float, 2.0, "factor")])
+        register("scale", Flaky, version="1", summary="fails at strength 2", params=[Param("size", float, 2.0, "factor")])
 
 
 def test_a_failing_shape_is_reported_and_the_rest_is_generated(null_dir, tmp_path):

@@ -11,7 +11,6 @@ import pytest
 from click.testing import CliRunner
 
 from shrecbench.cli import main
-from shrecbench.core.bench.dataset import CLASSES
 from shrecbench.core.bench.report import confidence, tables
 from shrecbench.core.bench.report.confidence import TIE, compare_settings, interval_table, winners_table
 from shrecbench.core.bench.report.html import build_report
@@ -25,12 +24,15 @@ from shrecbench.core.bench.store import COLUMNS, ResultsStore
 from shrecbench.core.errors import ParameterError, ShrecbenchError
 
 Z = 1.959964  # the 97.5% quantile of the standard normal
+CLASSES = ("isometry", "topology", "holes", "microholes", "scale", "localscale", "sampling", "noise", "shotnoise")
+"""The built-in transformation classes, in the order they register (the paper's)."""
+METRIC = {"detector": "repeatability", "descriptor": "descriptor-distance"}
 
 
 def frame_of(values: dict[str, np.ndarray], nulls: int = 3, classes=CLASSES, strengths=(1, 2, 3, 4, 5),
              copies: int = 1, kind: str = "detector", status: dict | None = None) -> pd.DataFrame:
     """Rows of every setting in ``values`` (one value per shape, in the order nulls x classes x strengths x copies)."""
-    metric = tables.MAIN_METRIC[kind]
+    metric = METRIC[kind]
     keys = [(f"n{j}", c, s, i) for j in range(nulls) for c in classes for s in strengths for i in range(copies)]
     rows = []
     for setting, column in values.items():
@@ -251,7 +253,7 @@ def test_compare_prints_the_difference_per_class_and_strength(results):
 def test_compare_json(results):
     done = run(results, "A", "B", "--json", "--n-boot", 300, "--seed", 3)
     data = json.loads(done.output)
-    assert (data["a"], data["b"], data["metric"], data["scale"], data["shapes"]) == ("A", "B", "repeatability", 100.0, 135)
+    assert (data["a"], data["b"], data["metric"], data["factor"], data["shapes"]) == ("A", "B", "repeatability", 100.0, 135)
     assert (data["n_boot"], data["seed"], data["level"]) == (300, 3, 0.95)
     assert len(data["cells"]) == 10 * 5
     for cell in data["cells"]:

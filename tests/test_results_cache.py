@@ -46,7 +46,7 @@ PLUGIN = textwrap.dedent('''
 
     @hookimpl
     def shrecbench_register_detectors(register):
-        register("counted", Counted, summary="every step-th vertex, counted", params=[
+        register("counted", Counted, version="1", summary="every step-th vertex, counted", params=[
             Param("step", int, 5, "step", low=1),
             Param("fail_on", str, "", "raise on meshes whose name contains this"),
         ])
@@ -54,7 +54,7 @@ PLUGIN = textwrap.dedent('''
 
     @hookimpl
     def shrecbench_register_descriptors(register):
-        register("counted-coords", Coords, summary="coordinates, counted")
+        register("counted-coords", Coords, version="1", summary="coordinates, counted")
 ''')
 
 

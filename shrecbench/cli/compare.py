@@ -31,21 +31,23 @@ def compare_command(results, a, b, metric, n_boot, seed, as_json) -> None:  # ty
     """
     from shrecbench.core.bench.report.confidence import compare_settings, interval_text
     from shrecbench.core.bench.report.content import load_results
-    from shrecbench.core.bench.report.tables import markdown_table, style_of
+    from shrecbench.core.bench.report.tables import markdown_table
+    from shrecbench.core.bench.vocabulary import of_run
 
-    frame, _, _ = load_results(results)
-    difference = compare_settings(frame, a, b, metric, n_boot, seed, LEVEL, where=str(results))
-    style = style_of(difference.metric)
+    frame, _, run = load_results(results)
+    vocab = of_run(run)
+    difference = compare_settings(frame, a, b, metric, n_boot, seed, LEVEL, where=str(results), vocab=vocab)
+    style = vocab.style(difference.metric)
     if as_json:
         cells = [{"row": r.row, "column": r.column, "difference": _number(r.difference), "low": _number(r.low),
                   "high": _number(r.high), "significant": bool(r.significant)} for r in difference.tidy().itertuples()]
-        click.echo(json.dumps({"a": a, "b": b, "metric": difference.metric, "scale": style.scale,
+        click.echo(json.dumps({"a": a, "b": b, "metric": difference.metric, "factor": style.factor,
                                "shapes": difference.shapes, "n_boot": n_boot, "seed": seed, "level": LEVEL,
                                "cells": cells}, indent=2))
         return
     text = interval_text(difference.estimate, difference.low, difference.high, style.decimals, signed=True)
     text = text.where(~difference.significant, text + " *")
-    unit = " (percent)" if style.scale == 100 else ""
+    unit = " (percent)" if style.factor == 100 else ""
     click.echo(f"{a} minus {b}: {difference.metric}{unit}, mean paired difference on the {difference.shapes} "
                f"shapes both finished")
     click.echo(f"[{LEVEL:.0%} interval: two-level bootstrap, {n_boot} resamples, seed {seed}]; "

@@ -39,6 +39,20 @@ def digest(value: Any) -> str:
     return hashlib.sha1(json.dumps(value, sort_keys=True, default=str).encode()).hexdigest()
 
 
+def parse_setting(kind: str, text: str) -> tuple[str, dict[str, str]]:
+    """``NAME[:KEY=VALUE,...]`` -> ``(NAME, {KEY: VALUE})``, the syntax of method and metric settings."""
+    name, _, rest = text.strip().partition(":")
+    params: dict[str, str] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"parameters of {name!r} must be given as KEY=VALUE; got {item!r}.")
+        params[key.strip()] = value.strip()
+    if not name.strip():
+        raise ParameterError(f"a {kind} setting needs a name; got {text!r}")
+    return name.strip(), params
+
+
 @dataclass(frozen=True)
 class MethodSpec:
     """One detector or descriptor setting to evaluate: a registered name with parameter overrides.
@@ -68,16 +82,8 @@ class MethodSpec:
                 raise ParameterError(f"only a descriptor takes '@DETECTOR'; got {text!r}")
             text, _, det = text.partition("@")
             detector = cls.parse("detector", det)
-        name, _, rest = text.partition(":")
-        params: dict[str, str] = {}
-        for item in filter(None, (s.strip() for s in rest.split(","))):
-            key, sep, value = item.partition("=")
-            if not sep or not key.strip():
-                raise ParameterError(f"parameters of {name!r} must be given as KEY=VALUE; got {item!r}.")
-            params[key.strip()] = value.strip()
-        if not name:
-            raise ParameterError(f"a {kind} setting needs a name; got {text!r}")
-        return cls.of(kind, name.strip(), params, detector, detector is not None)
+        name, params = parse_setting(kind, text)
+        return cls.of(kind, name, params, detector, detector is not None)
 
     @property
     def label(self) -> str:
@@ -104,6 +110,17 @@ class MetricSpec:
     @classmethod
     def of(cls, name: str, params: Mapping[str, Any] | None = None) -> "MetricSpec":
         return cls(name, _freeze_params(params))
+
+    @classmethod
+    def parse(cls, text: str) -> "MetricSpec":
+        """Parse ``NAME[:KEY=VALUE,...]`` (the syntax of method settings)."""
+        if "@" in text:
+            raise ParameterError(f"only a descriptor takes '@DETECTOR'; got the metric {text!r}")
+        return cls.of(*parse_setting("metric", text))
+
+    @property
+    def label(self) -> str:
+        return self.name + (":" + ",".join(f"{k}={v}" for k, v in self.params) if self.params else "")
 
 
 @dataclass(frozen=True)
@@ -173,15 +190,27 @@ def metric_identity(spec: MetricSpec, registry: "Registry") -> dict[str, Any]:
     return {"name": spec.name, "params": info.resolve(dict(spec.params)), "version": info.version}
 
 
-def method_name(spec: MethodSpec, registry: "Registry") -> str:
-    """The method a setting belongs to: the registered name with the same factory and no preset."""
+def unit_record(entry: "ShapeEntry", spec: MethodSpec, key: str, registry: "Registry",
+                identity: dict[str, Any] | None = None, status: str = "ok", error: str = "") -> dict[str, Any]:
+    """A (shape, setting) unit's record before scoring: what ran, which versions, on which shape.
+
+    ``version`` is the method's algorithm version (what the unit key depends on); the plugin's
+    distribution version and the shrecbench version are recorded beside it, not keyed on.
+    """
+    from shrecbench import __version__
+    from shrecbench.core.bench.store import FORMAT
+
+    identity = identity or method_identity(spec, registry)
     info = registry.get(spec.kind, spec.name)
-    if not info.preset:
-        return info.name
-    for other in registry.infos(spec.kind):
-        if other.factory is info.factory and not other.preset:
-            return other.name
-    return getattr(info.factory, "__name__", info.name)
+    return {
+        "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
+        "strength": entry.strength, "kind": spec.kind, "method": info.method,
+        "setting": spec.label, "detector": spec.detector.label if spec.detector else "",
+        "version": identity["version"], "distribution": identity["distribution"],
+        "distribution_version": info.distribution_version, "shrecbench_version": __version__,
+        "params": identity["params"], "status": status, "error": error, "n_points": None, "n_points_null": None,
+        "points": None, "metrics": {},
+    }
 
 
 def installed_identities(plugins: tuple[str, ...], methods: tuple[MethodSpec, ...],
@@ -213,7 +242,7 @@ def unit_key(shape_hash: str, null_hash: str, identity: dict[str, Any], metrics:
     """The key of a (shape, method) unit: everything its record depends on, by content.
 
     ``generated`` are the facts of the shape's generation besides its mesh (class, strength,
-    seed, parameters, info: they fix the ground truth and the known scale), so equal keys mean
+    seed, parameters, info: they fix the ground truth and the pair facts), so equal keys mean
     equal records even across data sets and results directories.
     """
     return digest({"shape": shape_hash, "null": null_hash, "method": identity, "metrics": metrics,
@@ -242,12 +271,15 @@ def announce(shape: str, setting: str) -> None:
         announcer((shape, setting))
 
 def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
-    """A fresh registry of the installed plugins plus the importable modules ``plugins``."""
+    """A fresh registry of the installed plugins plus the importable modules ``plugins``.
+
+    A module of ``plugins`` that cannot be imported or fails to register is a :class:`PluginError`
+    naming it (it was asked for by name), not a skipped plugin.
+    """
     import importlib
 
-    from shrecbench.core.plugin.registry import Registry
-
     from shrecbench.core.errors import PluginError
+    from shrecbench.core.plugin.registry import Registry
 
     from shrecbench.core.bench import inprocess
 
@@ -259,9 +291,11 @@ def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
             continue
         try:
             module = importlib.import_module(name)
-        except ImportError as exc:
-            raise PluginError(f"--plugin {name}: cannot import it ({exc})") from None
-        registry.add_plugin(module, name)
+        except Exception as exc:  # noqa: BLE001 - any import error is the user's module's
+            text = str(exc).strip().splitlines()
+            raise PluginError(f"--plugin {name}: cannot import it ({type(exc).__name__}: {text[0] if text else ''})") from None
+        if not registry.add_plugin(module, name):
+            raise PluginError(f"--plugin {name}: {registry.failures[-1].error}")
     return registry
 
 
@@ -377,7 +411,6 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     from shrecbench.core.bench.dataset import Dataset
     from shrecbench.core.bench.executors import limited_threads
     from shrecbench.core.plugin.protocols import ShapePair
-    from shrecbench.core.bench.store import FORMAT
 
     config = job.config
     records: list[dict[str, Any]] = []
@@ -398,7 +431,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             corr.check(null_mesh.n_vertices, mesh.n_vertices)
             null_ctx = ShapeContext(null_mesh, config.cache)
             ctx = ShapeContext(mesh, config.cache if config.cache_shapes else None, length_unit=null_ctx.length_unit)
-            pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, shape_scale(entry))
+            pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, **pair_facts(entry, registry))
             outputs = _Outputs(mesh, ctx, registry)
         except Exception as exc:
             load_error = f"could not load the shape: {_error_text(exc)}"
@@ -407,14 +440,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             start = time.perf_counter()
             identity = method_identity(spec, registry)
             applicable = [(m, metric, mid) for m, metric, mid in metrics if applies(metric, spec.kind)]
-            record: dict[str, Any] = {
-                "format": FORMAT, "key": key, "shape": entry.id, "null": entry.null, "class": entry.klass,
-                "strength": entry.strength, "kind": spec.kind, "method": method_name(spec, registry),
-                "setting": spec.label, "detector": spec.detector.label if spec.detector else "",
-                "version": identity["version"], "distribution": identity["distribution"],
-                "params": identity["params"], "status": "ok", "error": "", "n_points": None, "n_points_null": None,
-                "points": None, "metrics": {},
-            }
+            record = unit_record(entry, spec, key, registry, identity)
             try:
                 if load_error:
                     raise RuntimeError(load_error)
@@ -441,11 +467,22 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     return records
 
 
-def shape_scale(entry: "ShapeEntry") -> float:
-    """The known global scale of a transformed shape relative to its null (1 unless the class is scale)."""
-    if entry.klass == "scale":
-        try:
-            return float(entry.info.get("scale", 1.0))
-        except (TypeError, ValueError):
-            return 1.0
-    return 1.0
+def pair_facts(entry: "ShapeEntry", registry: "Registry") -> dict[str, Any]:
+    """The :data:`~shrecbench.core.plugin.protocols.PAIR_FACTS` a transformed shape's class registered
+    that its output carries (read from the shape's ``info``); the others keep their neutral value."""
+    from shrecbench.core.errors import PluginError
+    from shrecbench.core.plugin.protocols import PAIR_FACTS
+
+    name = entry.plugin.get("name", entry.klass) if isinstance(entry.plugin, dict) else entry.klass
+    try:
+        carries = getattr(registry.get("transformation", name).facts, "carries", {})
+    except PluginError:  # a class no installed plugin registers: no facts
+        return {}
+    facts = {}
+    for fact, kind in PAIR_FACTS.items():
+        if fact in carries and fact in entry.info:
+            try:
+                facts[fact] = kind(entry.info[fact])
+            except (TypeError, ValueError):
+                log.warning("%s: its %s %r is not a %s; ignored", entry.id, fact, entry.info[fact], kind.__name__)
+    return facts

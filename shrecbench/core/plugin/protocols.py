@@ -88,7 +88,7 @@ class TransformedShape:
 class Transformation(Protocol):
     """Makes a transformed copy of a null shape: ``apply(null, strength, rng, ...)``.
 
-    ``strength`` is 1-5 (for isometry, five versions rather than strengths); ``rng`` is the only
+    ``strength`` is 1-5 (for some classes, five versions rather than strengths); ``rng`` is the only
     source of randomness allowed, so that a seed reproduces the data set. ``ctx`` is the null
     shape's context; ``poses`` are other poses of the same shape (same vertices and triangles),
     if the data directory has them.
@@ -134,15 +134,28 @@ class ShapePair:
 class Metric(Protocol):
     """Scores a method on a pair: ``compute(pair, null_output, shape_output) -> {name: value}``.
 
-    ``applies_to`` says which kind of method it scores (``"detector"`` or ``"descriptor"``). The
-    returned mapping holds the metric's main value under the metric's own name plus any
-    secondary figures (e.g. the two directions of repeatability, the number of pairs).
+    ``applies_to`` says which kind of method it scores (``"detector"`` or ``"descriptor"``; the
+    registration's ``scores`` must agree). The returned mapping holds the metric's main value
+    (the registration's ``ranks``, by default the metric's own name) plus any secondary figures
+    (e.g. the two directions of a symmetric score, the number of pairs).
+
+    Optional: ``prepare_null(null_ctx, null_output)``, called once per null shape and method
+    before that null's pairs are scored, computes (into the null shape's context) what every
+    pair will ask for; the runner calls it when the metric has it.
     """
 
     applies_to: Literal["detector", "descriptor"]
 
     def compute(self, pair: ShapePair, null_output: MethodOutput, shape_output: MethodOutput) -> dict[str, float]: ...
 
+
+PAIR_FACTS: dict[str, type] = {"scale": float}
+"""Facts of a :class:`ShapePair` besides its shapes and ground truth, with their types.
+
+A transformation registers the ones its output's ``info`` carries (``carries={"scale": float}``)
+and a metric the ones it reads (``needs=("scale",)``); a shape whose class does not carry a fact
+gets the neutral value (``scale`` 1).
+"""
 
 KINDS = ("detector", "descriptor", "transformation", "metric")
 """The kinds of plugin."""

@@ -1,9 +1,14 @@
-"""The plugin manager: discovers plugins through the ``shrecbench`` entry-point group, guarded.
+"""The plugin manager: discovers plugins through the ``shrecbench`` entry-point group.
 
-Every entry point is imported and its hooks are called under a guard: a plugin that fails to
-import or to register is recorded in :attr:`Registry.failures` and skipped, never fatal. Two
-plugins claiming one name make that name unusable (using it raises an error naming both
+Built-in plugins (the ``shrecbench`` distribution's) are essential: one that fails to import or to
+register raises a :class:`PluginError` naming it, so no command runs with fewer methods than it
+should. A third-party plugin that fails is recorded in :attr:`Registry.failures` and skipped, never
+fatal. Two plugins claiming one name make that name unusable (using it raises an error naming both
 distributions) rather than letting load order decide silently.
+
+``SHRECBENCH_LOAD_PLUGINS=a,b`` (as ``LLM_LOAD_PLUGINS`` and ``DATASETTE_LOAD_PLUGINS`` do) loads
+only the entry points named ``a`` and ``b``, built-in ones included only if named; set and empty,
+it loads none.
 
 A registry holds no process-global state; :func:`default_registry` memoizes one per process for
 convenience, and a worker process (or a cluster worker) builds its own the same way.
@@ -14,9 +19,11 @@ from __future__ import annotations
 import difflib
 import importlib
 import importlib.metadata as metadata
+import logging
+import os
 import traceback
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -24,10 +31,26 @@ import pluggy
 
 from shrecbench.core.plugin import hookspecs
 from shrecbench.core.errors import PluginError
-from shrecbench.core.plugin.params import Param, ParamSpec
+from shrecbench.core.plugin.params import ParamSpec
 from shrecbench.core.plugin.protocols import KINDS, PROTOCOLS
+from shrecbench.core.plugin.registration import (
+    DescriptorFacts,
+    MetricFacts,
+    Registrar,
+    Registration,
+    TransformationFacts,
+)
 
 ENTRY_POINT_GROUP = "shrecbench"
+
+LOAD_PLUGINS_ENV = "SHRECBENCH_LOAD_PLUGINS"
+"""Names of the entry points to load (comma-separated); unset: every installed one."""
+
+log = logging.getLogger(__name__)
+
+BUILTIN_DISTRIBUTION = "shrecbench"
+"""The distribution of the built-in plugins: they are essential (a failure to load one stops the
+command) and their metrics come first in the default metric order."""
 
 _HOOKS = {
     "detector": "shrecbench_register_detectors",
@@ -39,7 +62,7 @@ _HOOKS = {
 
 @dataclass(frozen=True)
 class PluginInfo:
-    """One registered name: a method (or setting), its parameters and where it comes from."""
+    """One registered name: a method or one of its presets, its parameters, facts and origin."""
 
     kind: str
     name: str
@@ -50,21 +73,28 @@ class PluginInfo:
     distribution: str
     distribution_version: str
     version: str
+    """The algorithm's version, as registered (what stored results are keyed on)."""
     module: str
-    metadata: Mapping[str, Any] = field(default_factory=dict)
+    method: str = ""
+    """The registered method this name belongs to (itself for a method, its method for a preset)."""
+    facts: DescriptorFacts | TransformationFacts | MetricFacts | None = None
 
     @property
     def label(self) -> str:
         return f"{self.kind} {self.name!r}"
 
     @property
+    def is_preset(self) -> bool:
+        return self.name != self.method
+
+    @property
     def detector(self) -> str | None:
         """For a descriptor: the detector whose points it describes by default (None if dense)."""
-        return self.metadata.get("detector")
+        return self.facts.detector if isinstance(self.facts, DescriptorFacts) else None
 
     @property
     def dense(self) -> bool:
-        return self.kind == "descriptor" and self.metadata.get("detector") is None
+        return self.kind == "descriptor" and self.detector is None
 
     def defaults(self) -> dict[str, Any]:
         """Declared defaults with this setting's preset applied."""
@@ -81,14 +111,21 @@ class PluginInfo:
     def describe(self) -> dict[str, Any]:
         """A JSON-able description (for ``shrecbench list --json``)."""
         defaults = self.defaults()
+        facts: dict[str, Any] = {}
+        if self.facts is not None:
+            facts = {k: v for k, v in asdict(self.facts).items()}
+            if isinstance(self.facts, TransformationFacts):
+                facts["carries"] = {k: t.__name__ for k, t in self.facts.carries.items()}
         return {
             "kind": self.kind,
             "name": self.name,
+            "method": self.method,
             "summary": self.summary,
             "distribution": self.distribution,
             "distribution_version": self.distribution_version,
             "version": self.version,
             "module": self.module,
+            "preset": dict(self.preset),
             "params": [
                 {
                     "name": p.name,
@@ -99,7 +136,7 @@ class PluginInfo:
                 }
                 for p in self.params.params
             ],
-            **({"detector": self.detector} if self.kind == "descriptor" else {}),
+            **facts,
         }
 
 
@@ -129,29 +166,35 @@ class Registry:
 
     @classmethod
     def discover(cls, entry_points: Iterable[metadata.EntryPoint] | None = None) -> "Registry":
-        """A registry of every plugin the ``shrecbench`` entry-point group lists."""
+        """A registry of every plugin the ``shrecbench`` entry-point group lists (or ``entry_points``),
+        as selected by ``$SHRECBENCH_LOAD_PLUGINS``; a built-in plugin that fails raises :class:`PluginError`."""
         registry = cls()
         if entry_points is None:
             entry_points = metadata.entry_points(group=ENTRY_POINT_GROUP)
-        for ep in sorted(entry_points, key=lambda e: (e.dist.name if e.dist else "", e.name)):
+        for ep in sorted(selected(entry_points), key=lambda e: (e.dist.name if e.dist else "", e.name)):
             dist = ep.dist.name if ep.dist is not None else "(unknown distribution)"
             version = ep.dist.version if ep.dist is not None else "0"
+            essential = dist == BUILTIN_DISTRIBUTION
             try:
                 plugin = ep.load()
             except BaseException as exc:  # a broken third-party plugin must not take the tool down
                 if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                     raise
-                registry.failures.append(
-                    LoadFailure(ep.name, dist, f"import failed: {exc.__class__.__name__}: {exc}", traceback.format_exc())
-                )
+                error = f"import failed: {exc.__class__.__name__}: {_first_line(exc)}"
+                if essential:
+                    raise PluginError(f"built-in plugin {ep.name!r} ({ep.value}): {error}") from None
+                registry.failures.append(LoadFailure(ep.name, dist, error, traceback.format_exc()))
                 continue
-            registry.add_plugin(plugin, ep.name, dist, version)
+            if not registry.add_plugin(plugin, ep.name, dist, version) and essential:
+                raise PluginError(f"built-in plugin {ep.name!r} ({ep.value}): {registry.failures[-1].error}")
         return registry
 
     def add_plugin(self, plugin: Any, name: str, distribution: str = "(local)", version: str = "0") -> bool:
         """Register a plugin object (a module with hook implementations) and collect what it provides.
 
-        Returns whether it loaded; a failure is recorded in :attr:`failures`.
+        Each hook implementation is called with the arguments it declares (pluggy's rule), so a
+        hookspec can gain an argument later without breaking older plugins. Returns whether it
+        loaded; a failure is recorded in :attr:`failures`.
         """
         if isinstance(plugin, str):
             plugin = importlib.import_module(plugin)
@@ -165,14 +208,16 @@ class Registry:
         try:
             for kind, hook_name in _HOOKS.items():
                 hook = getattr(self.pm.hook, hook_name)
+                register = Registrar(kind, self._stage(staged, distribution, version, module), module)
+                arguments = {"register": register}
                 for impl in hook.get_hookimpls():
                     if impl.plugin is plugin:
-                        impl.function(register=self._registrar(kind, staged, distribution, version, module))
+                        impl.function(**{arg: arguments[arg] for arg in impl.argnames})
         except Exception as exc:
             self.pm.unregister(plugin)
-            self.failures.append(
-                LoadFailure(name, distribution, f"registration failed: {exc.__class__.__name__}: {exc}", traceback.format_exc())
-            )
+            self.failures.append(LoadFailure(name, distribution,
+                                             f"registration failed: {exc.__class__.__name__}: {_first_line(exc)}",
+                                             traceback.format_exc()))
             return False
         for info in staged:
             key = (info.kind, info.name)
@@ -185,38 +230,15 @@ class Registry:
         self.loaded.append((name, distribution, version))
         return True
 
-    def _registrar(
-        self, kind: str, staged: list[PluginInfo], distribution: str, dist_version: str, module: str
-    ) -> Callable[..., None]:
-        def register(
-            name: str,
-            factory: Callable[..., Any],
-            *,
-            summary: str,
-            params: Iterable[Param] | ParamSpec = (),
-            preset: Mapping[str, Any] | None = None,
-            version: str | None = None,
-            **meta: Any,
-        ) -> None:
-            if not isinstance(name, str) or not name or any(c.isspace() for c in name):
-                raise PluginError(f"{kind} name must be a non-empty word, got {name!r}")
-            if not callable(factory):
-                raise PluginError(f"{kind} {name!r}: factory is not callable")
-            spec = ParamSpec.of(params)
-            preset = dict(preset or {})
-            unknown = set(preset) - set(spec.names)
-            if unknown:
-                raise PluginError(f"{kind} {name!r}: preset sets undeclared parameters {sorted(unknown)}")
-            if kind == "descriptor":
-                meta.setdefault("detector", None)
-            info = PluginInfo(
-                kind, name, factory, summary, spec, preset, distribution, dist_version,
-                version or dist_version, module, dict(meta),
-            )
-            spec.resolve(preset, info.label)  # a preset must itself be valid
-            staged.append(info)
+    @staticmethod
+    def _stage(staged: list[PluginInfo], distribution: str, dist_version: str, module: str) -> Callable[[Registration], None]:
+        def sink(r: Registration) -> None:
+            if any(i.kind == r.kind and i.name == r.name for i in staged):
+                raise PluginError(f"{r.kind} {r.name!r} ({module}) is registered twice")
+            staged.append(PluginInfo(r.kind, r.name, r.factory, r.summary, r.params, dict(r.preset), distribution,
+                                     dist_version, r.version, module, r.method, r.facts))
 
-        return register
+        return sink
 
     # -- queries --------------------------------------------------------------------------------
 
@@ -227,6 +249,16 @@ class Registry:
     def infos(self, kind: str | None = None) -> list[PluginInfo]:
         kinds = KINDS if kind is None else (kind,)
         return [self._plugins[(k, n)] for k in kinds for n in self.names(k)]
+
+    def ordered(self, kind: str) -> list[PluginInfo]:
+        """The names of ``kind`` in their natural order: transformation classes by their registered
+        ``order`` (then name), metrics built-in first (then name), other kinds by name."""
+        infos = self.infos(kind)
+        if kind == "transformation":
+            return sorted(infos, key=lambda i: (getattr(i.facts, "order", 0), i.name))
+        if kind == "metric":
+            return sorted(infos, key=lambda i: (i.distribution != BUILTIN_DISTRIBUTION, i.name))
+        return infos
 
     def conflicts(self) -> dict[tuple[str, str], list[PluginInfo]]:
         return dict(self._conflicts)
@@ -254,12 +286,34 @@ class Registry:
         obj = info.create(params)
         if not isinstance(obj, PROTOCOLS[kind]):
             raise PluginError(f"{info.label} from {info.distribution} does not implement the {kind} protocol")
+        if isinstance(info.facts, MetricFacts) and obj.applies_to != info.facts.scores:
+            raise PluginError(f"{info.label} from {info.distribution} is registered as scoring {info.facts.scores}s "
+                              f"but its applies_to is {obj.applies_to!r}")
         return obj
 
     @staticmethod
     def _check_kind(kind: str) -> None:
         if kind not in KINDS:
             raise PluginError(f"unknown plugin kind {kind!r}; kinds are {', '.join(KINDS)}")
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = str(exc).strip().splitlines()
+    return lines[0] if lines else ""
+
+
+def selected(entry_points: Iterable[metadata.EntryPoint]) -> list[metadata.EntryPoint]:
+    """The entry points ``$SHRECBENCH_LOAD_PLUGINS`` names (all when it is unset, none when it is empty)."""
+    entry_points = list(entry_points)
+    wanted = os.environ.get(LOAD_PLUGINS_ENV)
+    if wanted is None:
+        return entry_points
+    names = {n.strip() for n in wanted.split(",") if n.strip()}
+    unknown = names - {ep.name for ep in entry_points}
+    if unknown:
+        log.warning("%s names %s, which no installed plugin's entry point is called", LOAD_PLUGINS_ENV,
+                    ", ".join(sorted(unknown)))
+    return [ep for ep in entry_points if ep.name in names]
 
 
 @lru_cache(maxsize=1)

@@ -10,16 +10,20 @@ their selection, compute the response once. See ``docs/methods/harris3d.md``.
 
 from __future__ import annotations
 
-from shrecbench.core import hookimpl
+from shrecbench.core import Preset, hookimpl
 
 from .detector import PARAMS, SETTINGS, Harris3D
 
 __all__ = ["Harris3D"]
 
 
+VERSION = "1"
+"""The algorithm's version: bump it when the detected points change (stored results are then recomputed)."""
+
+
 @hookimpl
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
     register("harris3d", Harris3D, summary="3D Harris operator on local quadric fits (Sipiran & Bustos 2010)",
-             params=PARAMS)
-    for name, (summary, preset) in SETTINGS.items():
-        register(name, Harris3D, summary=f"Harris 3D, SHREC'10 setting: {summary}", params=PARAMS, preset=preset)
+             version=VERSION, params=PARAMS,
+             presets={name: Preset(preset, summary=f"Harris 3D, SHREC'10 setting: {summary}")
+                      for name, (summary, preset) in SETTINGS.items()})

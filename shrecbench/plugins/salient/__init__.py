@@ -10,11 +10,18 @@ work in :mod:`.kernels` (and :mod:`.compiled`). See ``docs/methods/salient.md``.
 
 from __future__ import annotations
 
-from shrecbench.core import hookimpl
+from shrecbench.core import Preset, hookimpl
 
 from .detector import PARAMS, PRESETS, SalientPointDetector
 
 __all__ = ["SalientPointDetector"]
+
+
+VERSION = "1"
+"""The algorithm's version: bump it when the detected points change (stored results are then recomputed)."""
+
+COUNTS = {"SP1": 88, "SP2": 205, "SP3": 409}
+"""The average number of points the SHREC'10 paper reports for each setting."""
 
 
 @hookimpl
@@ -23,15 +30,11 @@ def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
         "salient",
         SalientPointDetector,
         summary="salient points (Castellani et al. 2008): multi-scale DoG saliency, inhibition, maxima",
+        version=VERSION,
         params=PARAMS,
+        presets={
+            name: Preset(preset, summary=f"salient points, threshold {preset['threshold']:g} of the maximum "
+                                         f"(SHREC'10 {name}: {COUNTS[name]} points on average)")
+            for name, preset in PRESETS.items()
+        },
     )
-    counts = {"SP1": 88, "SP2": 205, "SP3": 409}
-    for name, preset in PRESETS.items():
-        register(
-            name,
-            SalientPointDetector,
-            summary=f"salient points, threshold {preset['threshold']:g} of the maximum "
-            f"(SHREC'10 {name}: {counts[name]} points on average)",
-            params=PARAMS,
-            preset=preset,
-        )

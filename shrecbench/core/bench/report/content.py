@@ -14,6 +14,7 @@ import pandas as pd
 from shrecbench.core.bench.dataset import Dataset
 from shrecbench.core.errors import DatasetError, ShrecbenchError
 from shrecbench.core.bench.store import ResultsStore, read_table, slug
+from shrecbench.core.bench import vocabulary
 from shrecbench.core.bench.report import confidence, plots, tables
 from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
 
@@ -28,6 +29,8 @@ class Table:
     decimals: int = 2
     setting: str = ""
     kind: str = ""
+    higher_is_better: bool = True
+    """The ranked metric's direction (the HTML shades the best values green)."""
     low: pd.DataFrame | None = None
     high: pd.DataFrame | None = None
     """The cells' interval bounds (as ``frame``), from :mod:`~shrecbench.core.bench.report.confidence`."""
@@ -137,21 +140,24 @@ def build(
             log.warning("no renderings: %s", exc)
     number = 0
     sections = []
+    vocab = vocabulary.of_run(run)
     stored_points = _shape_points(store) if dataset is not None and store is not None else {}
     for kind, heading in (("detector", "Feature detection"), ("descriptor", "Feature description")):
         rows = frame[frame["kind"] == kind]
         if rows.empty:
             continue
-        metric = tables.MAIN_METRIC[kind]
+        metric = vocab.main_metric(kind, set(rows["metric"]))
+        better = vocab.style(metric).higher_is_better
         present = list(dict.fromkeys(rows["setting"]))
         wanted = [m for m in run.get("methods", []) if m in present]
         settings = wanted + [m for m in present if m not in wanted]
         section = Section(heading, kind)
         for setting in settings:
             number += 1
-            table = tables.paper_table(frame, setting, metric)
-            bounds = confidence.interval_table(frame, setting, metric, n_boot, seed)
-            section.tables.append(Table(number, tables.caption(frame, setting, number), table, setting=setting, kind=kind,
+            table = tables.paper_table(frame, setting, metric, vocab)
+            bounds = confidence.interval_table(frame, setting, metric, n_boot, seed, vocab=vocab)
+            section.tables.append(Table(number, tables.caption(frame, setting, number, metric, vocab), table,
+                                        setting=setting, kind=kind, higher_is_better=better,
                                         low=bounds.low.reindex_like(table), high=bounds.high.reindex_like(table)))
         if len(settings) > 1:
             number += 1
@@ -159,12 +165,14 @@ def build(
             section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
                                             f"and strengths. {tables.winners_note(frame, settings)} "
                                             f"{confidence.tie_note(LEVEL, n_boot)}",
-                                    confidence.winners_table(frame, settings, metric, n_boot, seed))
+                                    confidence.winners_table(frame, settings, metric, n_boot, seed, vocab=vocab),
+                                    higher_is_better=better)
         plot_path = figures / f"{kind}s-by-strength.png"
-        bands = {s: confidence.interval_table(frame, s, metric, n_boot, seed, layout=confidence.PER_STRENGTH) for s in settings}
-        plots.strength_plot(frame, settings, metric, plot_path,
-                            title=("Repeatability" if kind == "detector" else "Descriptor distance") + " against strength (mean per strength)",
-                            bands={s: (b.low, b.high) for s, b in bands.items()})
+        bands = {s: confidence.interval_table(frame, s, metric, n_boot, seed, layout=confidence.PER_STRENGTH, vocab=vocab)
+                 for s in settings}
+        named = metric[:1].upper() + metric[1:].replace("-", " ")
+        plots.strength_plot(frame, settings, metric, plot_path, title=f"{named} against strength (mean per strength)",
+                            bands={s: (b.low, b.high) for s, b in bands.items()}, vocab=vocab)
         section.plot = f"{figures.name}/{plot_path.name}"
         if dataset is not None and store is not None:
             rendered = set(frame.loc[frame["kind"] == "detector", "setting"])
@@ -177,7 +185,7 @@ def build(
                 image = figures / f"points-{slug(setting)}-{slug(null)}.png"
                 try:
                     done = plots.detection_panels(dataset, null, _null_points(store, null, setting),
-                                                  stored_points.get(setting, {}), image, render_strength)
+                                                  stored_points.get(setting, {}), image, render_strength, vocab)
                 except Exception as exc:  # a missing mesh must not cost the whole report
                     log.warning("no rendering of %s: %s", setting, exc)
                     done = None
@@ -196,5 +204,5 @@ def build(
     ]
     radius = radius_fact(frame)
     if radius:
-        facts.insert(4, ("Repeatability radius", radius))
+        facts.insert(4, ("Ball radius", radius))
     return Report(title, facts, sections, tables.failures(frame))

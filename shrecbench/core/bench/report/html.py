@@ -14,7 +14,7 @@ from shrecbench.core.bench.report import content
 from shrecbench.core.bench.report.content import Report, Table
 from shrecbench.core.bench.report.markdown import render_markdown
 from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
-from shrecbench.core.bench.report.tables import AVERAGE, formatted, style_of
+from shrecbench.core.bench.report.tables import AVERAGE, formatted
 
 CSS = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 2rem auto; max-width: 1100px;
@@ -52,7 +52,6 @@ def _table_html(table: Table, metric_style: bool = True) -> str:
     frame: pd.DataFrame = table.frame
     text = formatted(frame, table.decimals)
     numeric = metric_style and frame.map(lambda v: isinstance(v, (int, float, np.floating))).all().all()
-    style = style_of("repeatability" if table.kind == "detector" else "descriptor-distance")
     values = frame.to_numpy(dtype=float) if numeric else None
     bounds = [b.reindex_like(frame).to_numpy(dtype=float) for b in (table.low, table.high)] \
         if numeric and table.low is not None and table.high is not None else None
@@ -62,7 +61,7 @@ def _table_html(table: Table, metric_style: bool = True) -> str:
     for i, index in enumerate(text.index):
         cells = []
         for j, column in enumerate(text.columns):
-            shade = _colour(values[i, j], low, high, style.higher_is_better) if numeric else ""
+            shade = _colour(values[i, j], low, high, table.higher_is_better) if numeric else ""
             klass = "" if numeric else ' class="name"'
             cell = html.escape(text.loc[index, column])
             if bounds is not None and cell and np.isfinite(bounds[0][i, j]) and np.isfinite(bounds[1][i, j]):
