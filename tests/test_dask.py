@@ -58,7 +58,7 @@ PLUGIN = textwrap.dedent('''
 
     @hookimpl
     def shrecbench_register_detectors(register):
-        register("every", Every, summary="every 7th vertex", params=[
+        register("every", Every, summary="every 7th vertex", version="1", params=[
             Param("delay", float, 0.0, "seconds to sleep in detect", low=0.0),
             Param("on", str, "", "act on meshes whose name holds this"),
             Param("action", str, "", "'kill' (SIGKILL the worker) or 'hang'"),

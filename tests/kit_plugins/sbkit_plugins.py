@@ -250,25 +250,28 @@ def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
                           ("kit-first-vertices", FirstVertices), ("kit-first-vertices-declared", FirstVerticesDeclared),
                           ("kit-appends-to-context", AppendsToContext), ("kit-unpicklable", Unpicklable),
                           ("kit-single-precision", SinglePrecisionKey), ("kit-out-of-range", OutOfRange)):
-        register(name, factory, summary=factory.__doc__.splitlines()[0], params=[COUNT])
-    register("kit-lenient", Farthest, summary="lenient parameters", params=LenientSpec((COUNT,)))
+        register(name, factory, summary=factory.__doc__.splitlines()[0], version="1", params=[COUNT])
+    register("kit-lenient", Farthest, summary="lenient parameters", version="1", params=LenientSpec((COUNT,)))
 
 
 @hookimpl
 def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
     for name, factory in (("kit-radial", Radial), ("kit-coordinates", Coordinates),
                           ("kit-sorts-vertices", SortsItsVertices), ("kit-one-row-short", OneRowShort)):
-        register(name, factory, summary=factory.__doc__.splitlines()[0], detector="kit-farthest")
+        register(name, factory, summary=factory.__doc__.splitlines()[0], version="1", detector="kit-farthest")
 
 
 @hookimpl
 def shrecbench_register_transformations(register):  # type: ignore[no-untyped-def]
     sigma = [Param("sigma", float, 0.002, "standard deviation at strength 1, a share of sqrt(area)", low=0)]
-    register("kit-normal-jitter", NormalJitter, summary="Gaussian jitter along the normals", params=sigma)
-    register("kit-short-correspondence", ShortCorrespondence, summary="a ground truth one vertex short", params=sigma)
+    register("kit-normal-jitter", NormalJitter, summary="Gaussian jitter along the normals", version="1", params=sigma)
+    register("kit-short-correspondence", ShortCorrespondence, summary="a ground truth one vertex short", version="1",
+             params=sigma)
 
 
 @hookimpl
 def shrecbench_register_metrics(register):  # type: ignore[no-untyped-def]
-    register("kit-hits", Hits, summary="share of points mapped onto a null point")
-    register("kit-no-main-value", NoMainValue, summary="forgets its main value")
+    register("kit-hits", Hits, summary="share of points mapped onto a null point", version="1", scores="detector",
+             higher_is_better=True)
+    register("kit-no-main-value", NoMainValue, summary="forgets its main value", version="1", scores="detector",
+             higher_is_better=True)
