@@ -269,15 +269,6 @@ def _run_task(task: _Task, root: str, registry=None) -> list[_Outcome]:  # type:
     return outcomes
 
 
-def _worker_init() -> None:
-    try:
-        from threadpoolctl import threadpool_limits
-
-        threadpool_limits(1)
-    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-        pass
-
-
 def generate_dataset(
     null_dir: str | os.PathLike[str],
     out_dir: str | os.PathLike[str],
@@ -379,18 +370,21 @@ def _execute(tasks: list[_Task], root: str, jobs: int, registry) -> Iterator[_Ou
         for task in tasks:
             yield from _run_task(task, root, registry)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
+    from concurrent.futures import as_completed
 
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context, initializer=_worker_init) as pool:
+    from shrecbench.core.bench.executors import IsolatedExecutor, WorkerDied
+
+    # the runner's worker processes (one BLAS thread each): a crash fails its task, the others go on
+    pool = IsolatedExecutor(jobs, threads=1, unit_timeout=None)
+    try:
         futures = {pool.submit(_run_task, task, root): task for task in tasks}
         for future in as_completed(futures):
             task = futures[future]
             try:
                 yield from future.result()
-            except BrokenProcessPool as exc:
+            except WorkerDied as exc:
                 for strength in task.strengths:
                     yield _Outcome(f"{task.null.name}.{task.plugin.klass}.{strength}", task.plugin.klass, 0.0,
                                    error=f"worker process died ({exc})")
+    finally:
+        pool.shutdown()
