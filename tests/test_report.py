@@ -121,15 +121,18 @@ def test_report_writes_markdown_html_and_figures(results):
     assert result.exit_code == 0, result.output
     md = (results / "report" / "report.md").read_text()
     page = (results / "report" / "report.html").read_text()
-    assert md.count("| Transform. | 1 | \u22642 | \u22643 | \u22644 | \u22645 |") == 3 + 1  # 3 settings + winners
+    # 3 settings + the detectors' winners, and SI again ranked by the matching metric (every metric its tables)
+    assert md.count("| Transform. | 1 | \u22642 | \u22643 | \u22644 | \u22645 |") == 3 + 1 + 1
     assert "Table 1: Repeatability of fps:count=20 (fps), in percent. Average number of detected points: 20." in md
     assert "Robustness of SI@fps:count=20 (SI) based on features detected by fps:count=20" in md
     figures = sorted(p.name for p in (results / "report" / "figures").glob("*.png"))
     assert "detectors-by-strength.png" in figures and "descriptors-by-strength.png" in figures
+    assert "descriptors-descriptor-matching-by-strength.png" in figures
+    assert "Matching of SI@fps:count=20" in md
     assert any(name.startswith("points-fps_count=20") for name in figures)
     for name in figures:
         assert f"figures/{name}" in page
-    assert page.count("<table>") == 3 + 1  # 3 settings and the detectors' winners (one descriptor: none)
+    assert page.count("<table>") == 3 + 1 + 1  # as the Markdown (one descriptor: no descriptor winners)
 
 
 def find_chromium() -> str | None:
@@ -160,3 +163,26 @@ def test_the_html_report_renders_in_headless_chromium(results):
     assert ink > 0.005 and colours > 200, (ink, colours)  # a page was drawn, with text and pictures
     top = image[:200].mean(axis=2)
     assert (top < 0.5).any()  # the title is at the top
+
+
+def test_every_metric_scoring_a_kind_gets_its_own_ranked_tables(tmp_path):
+    """Descriptor tables rank the normalized distance (lower is better, as the paper) and, beside them,
+    the matching AUC (higher is better): on the same shapes A wins the first and B the second."""
+    from shrecbench.core.bench.report import content
+
+    def both(setting, distance, auc):
+        frame = frame_of({("noise", 1): distance, ("scale", 1): distance}, setting=setting, kind="descriptor",
+                         nulls=("n1", "n2", "n3"))
+        matching = frame.assign(metric="descriptor-matching", value=auc)
+        return pd.concat([frame, matching], ignore_index=True)
+
+    frame = pd.concat([both("A", 0.05, 0.30), both("B", 0.25, 0.90)], ignore_index=True)
+    report = content.build(frame, tmp_path / "figures", renderings=False, n_boot=200)
+    sections = [s for s in report.sections if s.kind == "descriptor"]
+    assert [s.title for s in sections] == ["Feature description", "Feature description: descriptor matching"]
+    first, second = (s.winners.frame for s in sections)
+    assert first.loc["Noise", "1"] == "A" and second.loc["Noise", "1"] == "B"
+    assert second.loc["Average", "1"] == "B"
+    assert sections[1].tables[0].frame.loc["Noise", "1"] == pytest.approx(0.30)  # A, plain display: not scaled
+    assert sections[1].tables[0].higher_is_better and not sections[0].tables[0].higher_is_better
+    assert (tmp_path / "figures" / "descriptors-descriptor-matching-by-strength.png").exists()

@@ -102,6 +102,12 @@ class Vocabulary:
         metric = self.metric(column)
         return metric.style if metric is not None else PLAIN
 
+    def ranked_metrics(self, kind: str, available: Iterable[str] | None = None) -> list[str]:
+        """Every value column a table of ``kind`` can rank, in the registrations' order (the first is
+        :meth:`main_metric`), among ``available`` columns if given."""
+        present = None if available is None else set(available)
+        return [m.ranks for m in self.metrics if m.scores == kind and (present is None or m.ranks in present)]
+
     def main_metric(self, kind: str, available: Iterable[str] | None = None) -> str:
         """The value column tables of ``kind`` rank: the first metric scoring ``kind`` (among
         ``available`` columns, if given)."""

@@ -146,52 +146,15 @@ def build(
         rows = frame[frame["kind"] == kind]
         if rows.empty:
             continue
-        metric = vocab.main_metric(kind, set(rows["metric"]))
-        better = vocab.style(metric).higher_is_better
-        present = list(dict.fromkeys(rows["setting"]))
-        wanted = [m for m in run.get("methods", []) if m in present]
-        settings = wanted + [m for m in present if m not in wanted]
-        section = Section(heading, kind)
-        for setting in settings:
-            number += 1
-            table = tables.paper_table(frame, setting, metric, vocab)
-            bounds = confidence.interval_table(frame, setting, metric, n_boot, seed, vocab=vocab)
-            section.tables.append(Table(number, tables.caption(frame, setting, number, metric, vocab), table,
-                                        setting=setting, kind=kind, higher_is_better=better,
-                                        low=bounds.low.reindex_like(table), high=bounds.high.reindex_like(table)))
-        if len(settings) > 1:
-            number += 1
-            what = "feature detection" if kind == "detector" else "feature description"
-            section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
-                                            f"and strengths. {tables.winners_note(frame, settings)} "
-                                            f"{confidence.tie_note(LEVEL, n_boot)}",
-                                    confidence.winners_table(frame, settings, metric, n_boot, seed, vocab=vocab),
-                                    higher_is_better=better)
-        plot_path = figures / f"{kind}s-by-strength.png"
-        bands = {s: confidence.interval_table(frame, s, metric, n_boot, seed, layout=confidence.PER_STRENGTH, vocab=vocab)
-                 for s in settings}
-        named = metric[:1].upper() + metric[1:].replace("-", " ")
-        plots.strength_plot(frame, settings, metric, plot_path, title=f"{named} against strength (mean per strength)",
-                            bands={s: (b.low, b.high) for s, b in bands.items()}, vocab=vocab)
-        section.plot = f"{figures.name}/{plot_path.name}"
-        if dataset is not None and store is not None:
-            rendered = set(frame.loc[frame["kind"] == "detector", "setting"])
-            for setting in settings:
-                detector = rows.loc[rows["setting"] == setting, "detector"].astype(str).iloc[0]
-                if kind == "descriptor" and (not detector or detector in rendered):
-                    continue  # dense, or the points are those of a detector already shown
-                rendered.add(detector)
-                null = sorted(set(rows.loc[rows["setting"] == setting, "null"]))[0]
-                image = figures / f"points-{slug(setting)}-{slug(null)}.png"
-                try:
-                    done = plots.detection_panels(dataset, null, _null_points(store, null, setting),
-                                                  stored_points.get(setting, {}), image, render_strength, vocab)
-                except Exception as exc:  # a missing mesh must not cost the whole report
-                    log.warning("no rendering of %s: %s", setting, exc)
-                    done = None
-                if done is not None:
-                    section.renderings.append((setting, f"{figures.name}/{image.name}"))
-        sections.append(section)
+        ranked = vocab.ranked_metrics(kind, set(rows["metric"])) or [vocab.main_metric(kind, set(rows["metric"]))]
+        for position, metric in enumerate(ranked):
+            named = metric[:1].upper() + metric[1:].replace("-", " ")
+            section, number = _section(frame, rows, kind, heading if position == 0 else f"{heading}: {named.lower()}",
+                                       metric, vocab, run, number, n_boot, seed, figures,
+                                       f"{kind}s-by-strength.png" if position == 0 else f"{kind}s-{slug(metric)}-by-strength.png")
+            if position == 0 and dataset is not None and store is not None:
+                _render(section, frame, rows, kind, dataset, store, stored_points, figures, render_strength, vocab)
+            sections.append(section)
     facts = [
         ("Data set", str(run.get("dataset", "?"))),
         ("Shapes", f"{frame['shape'].nunique()} transformed shapes of {frame['null'].nunique()} null shapes"),
@@ -206,3 +169,58 @@ def build(
     if radius:
         facts.insert(4, ("Ball radius", radius))
     return Report(title, facts, sections, tables.failures(frame))
+
+
+def _section(frame: pd.DataFrame, rows: pd.DataFrame, kind: str, title: str, metric: str, vocab: vocabulary.Vocabulary,
+             run: dict, number: int, n_boot: int, seed: int, figures: Path, plot_name: str) -> tuple[Section, int]:
+    """The tables, winners table and plot of ``kind``'s settings ranked by ``metric``; the last table number."""
+    better = vocab.style(metric).higher_is_better
+    present = list(dict.fromkeys(rows["setting"]))
+    wanted = [m for m in run.get("methods", []) if m in present]
+    settings = wanted + [m for m in present if m not in wanted]
+    section = Section(title, kind)
+    for setting in settings:
+        number += 1
+        table = tables.paper_table(frame, setting, metric, vocab)
+        bounds = confidence.interval_table(frame, setting, metric, n_boot, seed, vocab=vocab)
+        section.tables.append(Table(number, tables.caption(frame, setting, number, metric, vocab), table,
+                                    setting=setting, kind=kind, higher_is_better=better,
+                                    low=bounds.low.reindex_like(table), high=bounds.high.reindex_like(table)))
+    if len(settings) > 1:
+        number += 1
+        what = "feature detection" if kind == "detector" else "feature description"
+        section.winners = Table(number, f"Table {number}: Winning {what} settings across transformation classes "
+                                        f"and strengths. {tables.winners_note(frame, settings)} "
+                                        f"{confidence.tie_note(LEVEL, n_boot)}",
+                                confidence.winners_table(frame, settings, metric, n_boot, seed, vocab=vocab),
+                                higher_is_better=better)
+    plot_path = figures / plot_name
+    bands = {s: confidence.interval_table(frame, s, metric, n_boot, seed, layout=confidence.PER_STRENGTH, vocab=vocab)
+             for s in settings}
+    named = metric[:1].upper() + metric[1:].replace("-", " ")
+    plots.strength_plot(frame, settings, metric, plot_path, title=f"{named} against strength (mean per strength)",
+                        bands={s: (b.low, b.high) for s, b in bands.items()}, vocab=vocab)
+    section.plot = f"{figures.name}/{plot_path.name}"
+    return section, number
+
+
+def _render(section: Section, frame: pd.DataFrame, rows: pd.DataFrame, kind: str, dataset: Dataset,
+            store: ResultsStore, stored_points: dict, figures: Path, render_strength: int,
+            vocab: vocabulary.Vocabulary) -> None:
+    """Pictures of the detected points of ``section``'s settings (once per detector)."""
+    rendered = set(frame.loc[frame["kind"] == "detector", "setting"])
+    for setting in dict.fromkeys(t.setting for t in section.tables):
+        detector = rows.loc[rows["setting"] == setting, "detector"].astype(str).iloc[0]
+        if kind == "descriptor" and (not detector or detector in rendered):
+            continue  # dense, or the points are those of a detector already shown
+        rendered.add(detector)
+        null = sorted(set(rows.loc[rows["setting"] == setting, "null"]))[0]
+        image = figures / f"points-{slug(setting)}-{slug(null)}.png"
+        try:
+            done = plots.detection_panels(dataset, null, _null_points(store, null, setting),
+                                          stored_points.get(setting, {}), image, render_strength, vocab)
+        except Exception as exc:  # a missing mesh must not cost the whole report
+            log.warning("no rendering of %s: %s", setting, exc)
+            done = None
+        if done is not None:
+            section.renderings.append((setting, f"{figures.name}/{image.name}"))
