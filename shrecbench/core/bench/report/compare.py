@@ -276,8 +276,8 @@ def compare_frame(frame: pd.DataFrame) -> Comparison:
 # -- notes on gaps ---------------------------------------------------------------------------------
 
 def read_gap_notes(path: str | Path | None) -> dict[str, str]:
-    """Hand-written explanations of gaps: ``## <gap id>`` headings (e.g. ``## average-SP1``,
-    ``## class-detector-holes``), each followed by its text, up to the next ``## `` heading."""
+    """Hand-written explanations of gaps: ``## <gap id>`` headings (e.g. ``## average-<setting>``,
+    ``## class-<kind>-<class>``), each followed by its text, up to the next ``## `` heading."""
     if path is None or not Path(path).is_file():
         return {}
     notes: dict[str, str] = {}
