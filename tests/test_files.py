@@ -31,7 +31,7 @@ def test_the_store_and_the_shape_context_keys_use_the_one_rule():
     label = "H1:" + "delta=0.01," * 10
     assert store.slug(label) == slug(label)[: store.NAME_LENGTH] and len(store.slug(label)) == 60
     key = Eigenpairs("cotangent", 5)
-    assert key.slug() == slug(key.slug()) and key.slug().startswith("Eigenpairs-v")
+    assert key.slug() == slug(key.slug()) and key.slug().startswith("shrecbench.core.geometry.context.Eigenpairs-v")
 
 
 def test_jsonable_gives_plain_json_types():

@@ -230,12 +230,14 @@ def test_2_cli_exit_status_counts_failed_units(tmp_path, bad, sphere_dataset):
 def test_2_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, bad, sphere_dataset):
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
     start = time.monotonic()
+    # 6 s: long enough for an innocent unit on a loaded machine (a fresh worker's start-up counts too;
+    # 2 s failed at load average 6-9), far below the hanging unit's sleep
     frame = evaluate(["hang", "random:count=10"], data=data, out=tmp_path / "out", plugins=["sbbadplug"],
-                     unit_timeout=2, progress=False)
-    assert time.monotonic() - start < 60
+                     unit_timeout=6, progress=False)
+    assert time.monotonic() - start < 90
     table = units(frame)
     assert table.loc[("ball.noise.1", "hang"), "status"] == "failed"
-    assert "timed out after 2 s" in table.loc[("ball.noise.1", "hang"), "error"]
+    assert "timed out after 6 s" in table.loc[("ball.noise.1", "hang"), "error"]
     assert table.loc[("ball.scale.1", "hang"), "status"] == "ok"
     assert (table.xs("random:count=10", level="setting")["status"] == "ok").all()
 
