@@ -26,6 +26,7 @@ from click.testing import CliRunner
 from shrecbench.cli import main
 from shrecbench.core.bench.progress import Progress, status_line
 from shrecbench.core.bench.runner import evaluate
+from shrecbench.testing.processes import alive, descendants
 
 PLUGIN = textwrap.dedent('''
     """A detector that sleeps, hangs, or kills its own process on the meshes whose name holds ON."""
@@ -95,36 +96,6 @@ def without_timing(frame: pd.DataFrame) -> pd.DataFrame:
 
 def units(frame: pd.DataFrame) -> pd.DataFrame:
     return frame.drop_duplicates(["shape", "setting"]).set_index(["shape", "setting"])
-
-
-def descendants(pid: int) -> set[int]:
-    """Every live process below ``pid`` (from /proc)."""
-    parents: dict[int, int] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != "Z":
-                parents[int(entry.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {p for p, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
-
-
-def alive(pids: set[int]) -> set[int]:
-    living = set()
-    for pid in pids:
-        try:
-            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != "Z":
-            living.add(pid)
-    return living
 
 
 def workers_below(pid: int) -> set[int]:

@@ -15,7 +15,6 @@ import subprocess
 import sys
 import textwrap
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -30,6 +29,7 @@ from shrecbench.core.bench.report.tables import winners_table
 from shrecbench.core.bench.runner import evaluate
 from shrecbench.core.bench.store import ResultsStore, read_table
 from shrecbench.testing import check_plugin, icosphere
+from shrecbench.testing.processes import alive, descendants
 
 BAD = textwrap.dedent('''
     """Plugins that misbehave: a native crash, a hang, non-finite descriptors, failures on most shapes."""
@@ -122,36 +122,6 @@ def cli(*args: str, env: dict | None = None, timeout: float = 300) -> subprocess
     environment = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", **(env or {})}
     return subprocess.run([sys.executable, "-m", "shrecbench", *args], capture_output=True, text=True,
                           env=environment, timeout=timeout)
-
-
-def descendants(pid: int) -> set[int]:
-    """Every live process below ``pid`` (from /proc)."""
-    parents: dict[int, int] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != "Z":
-                parents[int(entry.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {p for p, parent in parents.items() if parent in frontier} - found
-        found |= frontier
-    return found
-
-
-def alive(pids: set[int]) -> set[int]:
-    living = set()
-    for pid in pids:
-        try:
-            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != "Z":
-            living.add(pid)
-    return living
 
 
 # -- 1: outputs are validated by the runner with the testing kit's checks ------------------------------
