@@ -247,7 +247,7 @@ def test_random_points_score_what_their_density_predicts_and_far_below_fps(tmp_p
     draws = {name: [f"random:count=100,seed={seed},weighting={name.rsplit('=', 1)[1]}" for seed in range(4)]
              for name in (area, vertex)}  # labels list the parameters sorted
     frame = evaluate([*draws[area], *draws[vertex], fps, few], data=tmp_path / "data", out=tmp_path / "out",
-                     progress=False, radius_unit="absolute")  # R = 5 michael1 units, as the predictions below
+                     progress=False, metrics=["repeatability:radius_unit=absolute"])  # R = 5 michael1 units, as below
     rep = frame[frame["metric"] == "repeatability"].set_index("setting")["value"]
     rep = {**rep.to_dict(), **{name: float(rep[settings].mean()) for name, settings in draws.items()}}
 
