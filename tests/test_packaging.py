@@ -6,6 +6,8 @@ import re
 import tomllib
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 
@@ -15,6 +17,13 @@ def test_the_license_file_is_the_declared_spdx_licence():
     text = (ROOT / "LICENSE").read_text()
     assert text.startswith("MIT License\n") and "Permission is hereby granted, free of charge" in text
     assert not [c for c in PROJECT["project"]["classifiers"] if c.startswith("License ::")]  # SPDX only (PEP 639)
+
+
+@pytest.mark.parametrize("package", sorted(p.name for p in (ROOT / "plugins_contrib").iterdir() if (p / "pyproject.toml").exists()))
+def test_each_contrib_package_ships_its_declared_licence(package):
+    project = tomllib.loads((ROOT / "plugins_contrib" / package / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert (ROOT / "plugins_contrib" / package / "LICENSE").read_text() == (ROOT / "LICENSE").read_text()
 
 
 def test_citation_cites_this_version_and_the_shrec10_paper():
