@@ -105,3 +105,14 @@ def test_a_plugin_module_that_cannot_be_loaded_is_one_line_and_exit_2(tmp_path, 
     monkeypatch.syspath_prepend(str(tmp_path))
     result = CliRunner().invoke(main, ["evaluate", "-d", "random", "--plugin", module, "-o", str(tmp_path / "out")])
     assert problem in _one_line_error(result)
+
+
+def test_list_shows_transformation_classes_in_their_registered_order():
+    from shrecbench.core.plugin.registry import default_registry
+
+    listed = [d["name"] for d in json.loads(run("list", "transformations", "--json").output)]
+    orders = {i.name: i.facts.order for i in default_registry().infos("transformation")}
+    assert listed == sorted(orders, key=lambda name: (orders[name], name))
+    assert listed != sorted(listed), "the registered order is not the alphabetical one"
+    text = run("list", "transformations").output
+    assert [line.split()[0] for line in text.splitlines() if line.startswith("  ") and not line.startswith("   ")] == listed

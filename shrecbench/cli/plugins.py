@@ -20,7 +20,8 @@ _PLURAL = {k + "s": k for k in KINDS}
 def list_command(kind: str | None, as_json: bool) -> None:
     """List detectors, descriptors, transformations and metrics with their parameters."""
     registry = default_registry()
-    infos = registry.infos(_PLURAL[kind] if kind else None)
+    kinds = (_PLURAL[kind],) if kind else KINDS
+    infos = [info for k in kinds for info in registry.ordered(k)]  # classes in their registered order
     if as_json:
         click.echo(json.dumps([i.describe() for i in infos], indent=2, default=str))
         return
