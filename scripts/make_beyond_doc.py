@@ -15,13 +15,13 @@ import argparse
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 import shrecbench
-from shrecbench.core.bench.report.confidence import cell_text, tie_note, winners_table
+from shrecbench.core.bench.report.confidence import IntervalTable, interval_text, tie_note, winners_table
 from shrecbench.core.bench.report.content import load_results
 from shrecbench.core.bench.report.intervals import N_BOOT, SEED
+from shrecbench.core.bench.report.tables import AVERAGE, markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 BEGIN, END = "<!-- tables: begin -->", "<!-- tables: end -->"
@@ -40,12 +40,6 @@ DESCRIPTOR_METRICS = [
 COLUMN = "\u22645"  # the paper's "up to strength 5" column
 
 
-def _pipe(header: Sequence[str], rows: Sequence[Sequence[str]], left: Sequence[int] = (0,)) -> list[str]:
-    """A Markdown table; the columns ``left`` are aligned left, the others right."""
-    align = ["---" if i in left else "---:" for i in range(len(header))]
-    return ["| " + " | ".join(header) + " |", "| " + " | ".join(align) + " |"] + ["| " + " | ".join(r) + " |" for r in rows]
-
-
 def _present(frame: pd.DataFrame, settings: Sequence[str], metric: str) -> list[str]:
     have = frame.loc[frame["metric"] == metric, "setting"].unique()
     return [s for s in settings if s in have]
@@ -54,77 +48,56 @@ def _present(frame: pd.DataFrame, settings: Sequence[str], metric: str) -> list[
 def _status(frame: pd.DataFrame, settings: Sequence[str]) -> list[str]:
     """Per setting: units finished and failed, with the first error of each failing setting."""
     units = frame.drop_duplicates(["shape", "setting"])
-    rows = []
+    rows = {}
     for setting in settings:
         mine = units[units["setting"] == setting]
         failed = mine[mine["status"] != "ok"]
         points = pd.to_numeric(frame.loc[(frame["setting"] == setting) & (frame["status"] == "ok"), "n_points"], errors="coerce")
-        mean_points = f"{points.dropna().mean():.1f}" if points.notna().any() else "dense"
-        error = "" if failed.empty else str(failed["error"].iloc[0])[:120]
-        method = mine["method"].iloc[0] if len(mine) else ""
-        distribution = mine["distribution"].iloc[0] if len(mine) else ""
-        rows.append([setting, method, distribution, str(len(mine) - len(failed)), str(len(failed)), mean_points, error])
-    return _pipe(["setting", "method", "distribution", "shapes ok", "failed", "points (mean)", "first error"], rows,
-                 left=(0, 1, 2, 6))
+        rows[setting] = {
+            "method": mine["method"].iloc[0] if len(mine) else "",
+            "distribution": mine["distribution"].iloc[0] if len(mine) else "",
+            "shapes ok": str(len(mine) - len(failed)),
+            "failed": str(len(failed)),
+            "points (mean)": f"{points.dropna().mean():.1f}" if points.notna().any() else "dense",
+            "first error": "" if failed.empty else str(failed["error"].iloc[0])[:120],
+        }
+    return [markdown_table(pd.DataFrame.from_dict(rows, orient="index"), corner="setting")]
 
 
-def _side_by_side(results: Path, frame: pd.DataFrame, settings: Sequence[str], metric: str, decimals: int,
+def _side_by_side(frame: pd.DataFrame, tables: dict[str, IntervalTable], metric: str, decimals: int,
                   n_boot: int, seed: int) -> list[str]:
     """Rows: classes and the average; columns: the settings; cells: the <=5 value [95% interval]."""
-    tables = {s: shrecbench.table(results, s, metric=metric, n_boot=n_boot, seed=seed) for s in settings}
-    index = next(iter(tables.values())).estimate.index
-    rows = []
-    for row in index:
-        cells = [cell_text(float(t.estimate.loc[row, COLUMN]), float(t.low.loc[row, COLUMN]),
-                           float(t.high.loc[row, COLUMN]), decimals) for t in tables.values()]
-        rows.append([f"**{row}**" if row == "Average" else row, *cells])
-    winners = winners_table(frame, list(settings), metric=metric, n_boot=n_boot, seed=seed)
-    lines = _pipe(["class", *settings, "winner"], [[*r, winners.loc[_plain(r[0]), COLUMN]] for r in rows],
-                  left=(0, len(settings) + 1))
-    lines.append("")
-    lines.append(f"Shapes per setting: {', '.join(f'{s} {t.shapes}' for s, t in tables.items())}. In the winner column, "
-                 + tie_note(n_boot=n_boot))
-    return lines
+    text = pd.DataFrame({s: interval_text(t.estimate, t.low, t.high, decimals)[COLUMN] for s, t in tables.items()})
+    text["winner"] = winners_table(frame, list(tables), metric=metric, n_boot=n_boot, seed=seed)[COLUMN]
+    shapes = ", ".join(f"{s} {t.shapes}" for s, t in tables.items())
+    return [markdown_table(text, corner="class"), "",
+            f"Shapes per setting: {shapes}. In the winner column, " + tie_note(n_boot=n_boot)]
 
 
-def _plain(row: str) -> str:
-    return row.strip("*")
-
-
-def _by_strength(results: Path, settings: Sequence[str], metric: str, decimals: int, n_boot: int, seed: int) -> list[str]:
+def _by_strength(tables: dict[str, IntervalTable], decimals: int) -> list[str]:
     """The average row of each setting's paper table (columns 1, <=2, .., <=5), with intervals."""
-    rows = []
-    for s in settings:
-        t = shrecbench.table(results, s, metric=metric, n_boot=n_boot, seed=seed)
-        rows.append([s, *(cell_text(float(t.estimate.loc["Average", c]), float(t.low.loc["Average", c]),
-                                    float(t.high.loc["Average", c]), decimals) for c in t.estimate.columns)])
-        columns = list(t.estimate.columns)
-    return _pipe(["setting (average over the classes)", *columns], rows)
+    text = pd.DataFrame({s: interval_text(t.estimate, t.low, t.high, decimals).loc[AVERAGE] for s, t in tables.items()}).T
+    return [markdown_table(text, corner="setting (average over the classes)")]
 
 
-def _differences(results: Path, pairs: Sequence[tuple[str, str]], metric: str, decimals: int, n_boot: int,
+def _differences(frame: pd.DataFrame, pairs: Sequence[tuple[str, str]], metric: str, decimals: int, n_boot: int,
                  seed: int) -> list[str]:
     """Per class at <=5: a minus b with its paired interval; bold where the interval excludes 0."""
-    diffs = [shrecbench.compare(results, a, b, metric=metric, n_boot=n_boot, seed=seed) for a, b in pairs]
-    index = diffs[0].estimate.index
-    rows = []
-    for row in index:
-        cells = []
-        for d in diffs:
-            value, low, high = (float(x.loc[row, COLUMN]) for x in (d.estimate, d.low, d.high))
-            text = cell_text(value, low, high, decimals, signed=True)
-            cells.append(f"**{text}**" if text and bool(d.significant.loc[row, COLUMN]) else text)
-        rows.append([row, *cells])
-    lines = _pipe(["class", *(f"{a} \u2212 {b}" for a, b in pairs)], rows)
-    lines.append("")
-    lines.append("Bold: the 95% interval of the paired difference (bootstrap over the shapes both settings finished: "
-                 + ", ".join(f"{d.a}/{d.b} {d.shapes}" for d in diffs) + ") excludes 0.")
-    return lines
+    columns = {}
+    diffs = [shrecbench.compare(frame, a, b, metric=metric, n_boot=n_boot, seed=seed) for a, b in pairs]
+    for d in diffs:
+        text = interval_text(d.estimate, d.low, d.high, decimals, signed=True)[COLUMN]
+        bold = d.significant[COLUMN] & (text != "")
+        columns[f"{d.a} \u2212 {d.b}"] = text.where(~bold, "**" + text + "**")
+    shapes = ", ".join(f"{d.a}/{d.b} {d.shapes}" for d in diffs)
+    return [markdown_table(pd.DataFrame(columns), corner="class"), "",
+            f"Bold: the 95% interval of the paired difference (bootstrap over the shapes both settings finished: "
+            f"{shapes}) excludes 0."]
 
 
 def tables_markdown(results: Path, n_boot: int = N_BOOT, seed: int = SEED) -> str:
     """The generated part of the document."""
-    frame, _, run = load_results(results)
+    frame = load_results(results)[0]
     detectors = [s for s in DETECTORS if s in set(frame["setting"])]
     descriptors = [s for s in DESCRIPTORS if s in set(frame["setting"])]
     lines = [f"Generated by `python scripts/make_beyond_doc.py {results}` from the run's `results.csv` "
@@ -138,13 +111,14 @@ def tables_markdown(results: Path, n_boot: int = N_BOOT, seed: int = SEED) -> st
                 continue
             lines += [f"### {kind}: {title} ({unit})", ""]
             lines += ["Per class, all strengths (the paper's column \u22645):", ""]
-            lines += _side_by_side(results, frame, present, metric, decimals, n_boot, seed) + [""]
+            tables = {s: shrecbench.table(frame, s, metric=metric, n_boot=n_boot, seed=seed) for s in present}
+            lines += _side_by_side(frame, tables, metric, decimals, n_boot, seed) + [""]
             lines += ["By strength (the paper's columns 1, \u22642, ..., \u22645 of the average row):", ""]
-            lines += _by_strength(results, present, metric, decimals, n_boot, seed) + [""]
+            lines += _by_strength(tables, decimals) + [""]
             usable = [(a, b) for a, b in pairs if a in present and b in present]
             if usable:
                 lines += ["Paired differences per class at \u22645:", ""]
-                lines += _differences(results, usable, metric, decimals, n_boot, seed) + [""]
+                lines += _differences(frame, usable, metric, decimals, n_boot, seed) + [""]
     return "\n".join(lines)
 
 
@@ -170,5 +144,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    np.seterr(all="ignore")
     main()

@@ -50,7 +50,7 @@ def test_the_tables_go_between_the_markers_and_the_prose_stays(results, tmp_path
     assert text.startswith("# Title\n\nbefore\n\n" + script.BEGIN) and text.endswith(script.END + "\n\nafter\n")
     assert "old tables" not in text
     # a constant shift of 5 points on every shape: the paired difference is exactly +5 with a zero-width interval
-    average = next(line for line in text.splitlines() if line.startswith("| Average |") and "+5.00" in line)
+    average = next(line for line in text.splitlines() if line.startswith("| **Average** |") and "+5.00" in line)
     assert "**+5.00 [+5.00, +5.00]**" in average
     # the failed unit is counted and named, not scored
     assert "| H1 | H1 | shrecbench | 134 | 1 | 20.0 | RuntimeError: boom |" in text
