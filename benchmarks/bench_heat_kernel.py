@@ -14,7 +14,7 @@ TOSCA null shapes; ``--spectrum-sizes`` times MeshLP solves of K = 25, 100 and 3
 on the simplified shape (Sun et al.'s code uses 300); ``--repeatability`` prints HK1/HK2
 repeatability (R = 5) between the cat0 and cat1 poses; ``--poses`` scores HK1/HK2 (repeatability) and
 SHK1/SHK2 (descriptor distance) at R = 5 on michael1/michael2 and victoria0/victoria1 with the
-project's metrics, once per MeshLP distance (euclidean: the former default; geodesic); ``--meshlp-cost``
+project's metrics, once per MeshLP distance (euclidean: the first default; exact: MMP geodesics; fast-marching: the default); ``--meshlp-cost``
 times the MeshLP operator of the simplified shape with each distance. No disk cache is used, so every figure includes the work it implies.
 """
 
@@ -124,7 +124,7 @@ def poses(radius: float = 5.0) -> None:
     registry = default_registry()
     rep = registry.create("metric", "repeatability", {"radius": radius})
     dist = registry.create("metric", "descriptor-distance")
-    for distance in ("euclidean", "geodesic"):
+    for distance in ("euclidean", "exact", "fast-marching"):
         params = {"meshlp_distance": distance}
         print(f"\nMeshLP distance {distance!r}, R = {radius}")
         for a, b in (("michael1", "michael2"), ("victoria0", "victoria1")):
@@ -159,7 +159,7 @@ def meshlp_cost(shape: str) -> None:
     v, f = derived.mesh.vertices, derived.mesh.faces
     t = laplacian.meshlp_time(v, f)
     print(f"\nMeshLP operator of {derived.mesh!r}")
-    for distance in ("euclidean", "geodesic"):
+    for distance in ("euclidean", "exact", "fast-marching"):
         start = time.process_time()
         stiffness, mass = laplacian.meshlp_stiffness(v, f, t, 3.0, distance)
         built = time.process_time() - start

@@ -92,7 +92,7 @@ def no_numba(monkeypatch):
     """numba made unimportable for one test, as on an install without it: ``import numba`` fails
     and the plugins' already imported ``compiled`` modules are forgotten."""
     monkeypatch.setitem(sys.modules, "numba", None)
-    for name in [m for m in sys.modules if m.startswith("shrecbench.plugins.") and m.endswith(".compiled")]:
+    for name in [m for m in sys.modules if m.startswith("shrecbench.") and m.endswith("compiled")]:
         package, _, attribute = name.rpartition(".")
         monkeypatch.delitem(sys.modules, name)
         if package in sys.modules:

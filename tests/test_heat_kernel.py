@@ -98,22 +98,22 @@ def meshlp_sphere_eigenvalue(ell: int, t: float, cutoff: float, distance: str) -
     """The eigenvalue of the continuous MeshLP operator on the unit sphere for degree ``ell`` (Funk-Hecke).
 
     ``L_t Y_l = -lambda Y_l`` with ``lambda = 2 pi / (4 pi t^2) int exp(-d(theta)^2 / 4t) (1 - P_l(cos theta))
-    sin theta dtheta`` over ``d(theta) <= cutoff * sqrt(4t)``, ``d = theta`` (geodesic) or ``2 sin(theta/2)`` (chord).
+    sin theta dtheta`` over ``d(theta) <= cutoff * sqrt(4t)``, ``d = theta`` (geodesic: "fast-marching" or "exact") or ``2 sin(theta/2)`` (chord).
     """
     from scipy.integrate import quad
     from scipy.special import eval_legendre
 
     h = cutoff * np.sqrt(4 * t)
-    top = h if distance == "geodesic" else 2 * np.arcsin(min(1.0, h / 2))
+    top = h if distance != "euclidean" else 2 * np.arcsin(min(1.0, h / 2))
 
     def integrand(theta: float) -> float:
-        d = theta if distance == "geodesic" else 2 * np.sin(theta / 2)
+        d = theta if distance != "euclidean" else 2 * np.sin(theta / 2)
         return np.exp(-d * d / (4 * t)) * (1 - eval_legendre(ell, np.cos(theta))) * np.sin(theta)
 
     return 2 * np.pi / (4 * np.pi * t * t) * quad(integrand, 0.0, top, limit=200)[0]
 
 
-@pytest.mark.parametrize("distance", ["geodesic", "euclidean"])
+@pytest.mark.parametrize("distance", ["fast-marching", "exact", "euclidean"])
 def test_meshlp_sphere_spectrum_matches_the_continuous_operator(distance):
     # The discrete MeshLP operator is a quadrature of the continuous one; on the unit sphere the
     # latter's eigenvalues are 1-D integrals (Funk-Hecke), an independent reference for both
@@ -152,7 +152,7 @@ def test_geodesic_meshlp_does_not_couple_surfaces_that_come_close():
     faces = np.concatenate([quads, quads[:, ::-1] + n * n, strip])
     t = 0.05**2  # h = 0.1: the Gaussian reaches twice across the gap
     far_lo, far_hi = index[-1, n // 2], index[-1, n // 2] + n * n  # the two sheets' far ends, 0.05 apart in space
-    for distance, coupled in (("euclidean", True), ("geodesic", False)):
+    for distance, coupled in (("euclidean", True), ("fast-marching", False), ("exact", False)):
         stiffness, _ = laplacian.meshlp_stiffness(vertices, faces, t, 3.0, distance)
         assert (stiffness[far_lo, far_hi] != 0) == coupled, distance
 

@@ -17,9 +17,9 @@ MASSES = {"cotangent": laplacian.lumped_mass, "fem": laplacian.fem_mass}
 
 
 def operators(vertices: np.ndarray, faces: np.ndarray, kind: str) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    if kind.startswith("meshlp"):  # "meshlp-geodesic", "meshlp-euclidean"
+    if kind.startswith("meshlp"):  # "meshlp-fast-marching", "meshlp-exact", "meshlp-euclidean"
         t = laplacian.meshlp_time(vertices, faces)
-        return laplacian.meshlp_stiffness(vertices, faces, t, 3.0, kind.split("-")[1])
+        return laplacian.meshlp_stiffness(vertices, faces, t, 3.0, kind.split("-", 1)[1])
     return laplacian.cotangent_stiffness(vertices, faces), MASSES[kind](vertices, faces)
 
 
@@ -59,7 +59,7 @@ def test_fine_sphere_has_eigenvalues_l_l_plus_1_with_multiplicity_2l_plus_1(kind
         start += 2 * degree + 1
 
 
-@pytest.mark.parametrize("kind", ["cotangent", "fem", "meshlp-geodesic", "meshlp-euclidean"])
+@pytest.mark.parametrize("kind", ["cotangent", "fem", "meshlp-fast-marching", "meshlp-exact", "meshlp-euclidean"])
 def test_block_lanczos_equals_dense_lapack_on_a_small_mesh(kind):
     vertices, faces = bumpy_sphere(3)  # 642 vertices
     stiffness, mass = operators(vertices, faces, kind)

@@ -262,7 +262,7 @@ class Laplacian(Key):
 
     ``meshlp_time_factor`` sets MeshLP's Gaussian time ``t = factor * e^2`` (``e`` the mean edge
     length), ``meshlp_cutoff`` its neighbourhood radius in units of ``sqrt(4 t)`` and
-    ``meshlp_distance`` the distance in its Gaussian (``"geodesic"`` or ``"euclidean"``,
+    ``meshlp_distance`` the distance in its Gaussian (``"fast-marching"``, ``"exact"`` or ``"euclidean"``,
     :data:`~shrecbench.core.geometry.laplacian.MESHLP_DISTANCES`); all three as in the MeshLP
     authors' code, and all ignored by the other discretizations.
     """
@@ -270,7 +270,7 @@ class Laplacian(Key):
     kind: str = "cotangent"
     meshlp_time_factor: float = 1.0
     meshlp_cutoff: float = 3.0
-    meshlp_distance: str = "geodesic"
+    meshlp_distance: str = "fast-marching"
     version: ClassVar[int] = 2
 
     def __post_init__(self) -> None:
@@ -317,7 +317,7 @@ class Eigenpairs(Key):
     k: int = 100
     meshlp_time_factor: float = 1.0
     meshlp_cutoff: float = 3.0
-    meshlp_distance: str = "geodesic"
+    meshlp_distance: str = "fast-marching"
     persist: ClassVar[bool] = True
     version: ClassVar[int] = 2
 
@@ -493,7 +493,7 @@ class ShapeContext:
         kind: str = "cotangent",
         meshlp_time_factor: float = 1.0,
         meshlp_cutoff: float = 3.0,
-        meshlp_distance: str = "geodesic",
+        meshlp_distance: str = "fast-marching",
     ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
         """``(stiffness, mass)`` of the discretization ``kind`` (see :class:`Laplacian`)."""
         return self.get(Laplacian(kind, meshlp_time_factor, meshlp_cutoff, meshlp_distance))
@@ -504,7 +504,7 @@ class ShapeContext:
         k: int = 100,
         meshlp_time_factor: float = 1.0,
         meshlp_cutoff: float = 3.0,
-        meshlp_distance: str = "geodesic",
+        meshlp_distance: str = "fast-marching",
     ) -> Spectrum:
         """The ``k`` smallest eigenpairs; served from a larger spectrum already computed if there is one."""
         with self._lock:

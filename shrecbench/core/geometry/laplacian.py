@@ -14,6 +14,7 @@ from scipy.spatial import cKDTree
 from shrecbench.core.errors import MeshError
 from shrecbench.core.geometry.validate import nonmanifold_edges
 from shrecbench.core.geometry.basic import face_areas, face_edges
+from shrecbench.core.geometry.fast_marching import local_fast_marching_distances
 
 
 def _corner_cotangents(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -68,9 +69,12 @@ def fem_mass(vertices: np.ndarray, faces: np.ndarray) -> sp.csr_matrix:
     )
 
 
-MESHLP_DISTANCES = ("geodesic", "euclidean")
-"""Distances in MeshLP's Gaussian, the two of its authors' code (``opt.dtype``): exact geodesic
-distance on the mesh, or straight-line distance in space."""
+MESHLP_DISTANCES = ("fast-marching", "exact", "euclidean")
+"""Distances in MeshLP's Gaussian: geodesic distance on the mesh by fast marching on the intrinsic
+Delaunay triangulation (the default, :mod:`.fast_marching`; 10-15 times faster than exact, within
+the tolerances that ``benchmarks/bench_fast_marching.py`` validates), exact geodesic distance (MMP,
+the ``dtype='geodesic'`` of its authors' code), or straight-line distance in space (their
+``'euclidean'``)."""
 
 
 def meshlp_time(vertices: np.ndarray, faces: np.ndarray, factor: float = 1.0) -> float:
@@ -121,8 +125,9 @@ def _meshlp_pairs(
         pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
         d2 = np.sum((vertices[pairs[:, 0]] - vertices[pairs[:, 1]]) ** 2, axis=1)
         return pairs, d2
-    if distance == "geodesic":
-        upper = sp.triu(local_geodesic_distances(vertices, faces, radius, name), k=1).tocoo()
+    if distance in ("fast-marching", "exact"):
+        local = local_fast_marching_distances if distance == "fast-marching" else local_geodesic_distances
+        upper = sp.triu(local(vertices, faces, radius, name=name), k=1).tocoo()
         return np.column_stack([upper.row, upper.col]).astype(np.int64), upper.data**2
     raise ValueError(f"unknown MeshLP distance {distance!r}; known: {', '.join(MESHLP_DISTANCES)}")
 
@@ -132,7 +137,7 @@ def meshlp_stiffness(
     faces: np.ndarray,
     t: float,
     cutoff: float = 3.0,
-    distance: str = "geodesic",
+    distance: str = "fast-marching",
     name: str | None = None,
 ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """MeshLP operator of Belkin, Sun & Wang (2008) in symmetric generalized form.
@@ -144,11 +149,12 @@ def meshlp_stiffness(
     ``cutoff * h`` with ``h = sqrt(4 t)`` do not interact: this is the authors' released code's
     neighbourhood (its ``rho``, default 3), where the Gaussian has fallen to ``exp(-9)``.
 
-    ``distance`` is ``d``: ``"geodesic"`` (exact distance on the mesh, the code's
-    ``dtype='geodesic'``) or ``"euclidean"`` (straight line, its default ``'euclidean'``). A
+    ``distance`` is ``d`` (:data:`MESHLP_DISTANCES`): ``"fast-marching"`` (distance on the mesh by
+    fast marching), ``"exact"`` (exact distance on the mesh, the code's ``dtype='geodesic'``) or
+    ``"euclidean"`` (straight line, its default ``'euclidean'``). A
     straight line between two body parts that come close (arm and torso at an armpit, two thighs)
     is short where the surface path is long, so the Euclidean kernel couples them and the low
-    spectrum follows the pose; the geodesic kernel does not (``docs/methods/heat_kernel.md``).
+    spectrum follows the pose; the geodesic kernels do not (``docs/methods/heat_kernel.md``).
     """
     n = vertices.shape[0]
     mass = lumped_mass(vertices, faces)

@@ -26,6 +26,10 @@ __all__ = ["DenseHKS", "HeatKernelDetector", "ScaleInvariantHKS", "SparseHKS"]
 VERSION = "1"
 """The heat-kernel methods' version: bump it when their output changes (stored results are then recomputed)."""
 
+MESHLP_VERSION = "2"
+"""The version of the methods on the MeshLP spectrum (HK1, HK2, SHK1, SHK2); 2: its local geodesics by
+fast marching (``meshlp_distance="fast-marching"``) instead of exact MMP propagation."""
+
 
 @hookimpl
 def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
@@ -33,7 +37,7 @@ def shrecbench_register_detectors(register):  # type: ignore[no-untyped-def]
         "hks-maxima",
         HeatKernelDetector,
         summary="heat kernel features: maxima of h_t(x,x) on the simplified area-1 mesh (MeshLP)",
-        version=VERSION,
+        version=MESHLP_VERSION,
         params=DETECTOR_PARAMS,
         presets={
             "HK1": Preset({"selection": "ring"},
@@ -50,7 +54,7 @@ def shrecbench_register_descriptors(register):  # type: ignore[no-untyped-def]
         "sparse-hks",
         SparseHKS,
         summary="sparse HKS at 100 log-sampled times on detected points (MeshLP, simplified area-1 mesh)",
-        version=VERSION,
+        version=MESHLP_VERSION,
         params=SPARSE_PARAMS,
         detector="HK1",
         presets={

@@ -115,9 +115,10 @@ SETUP_PARAMS = (
           low=0.0, low_open=True),
     Param("meshlp_cutoff", float, 3.0,
           "MeshLP neighbourhood radius in units of h = sqrt(4t) (the MeshLP code's rho)", low=0.0, low_open=True),
-    Param("meshlp_distance", str, "geodesic",
-          "distance in MeshLP's Gaussian (the MeshLP code's dtype): 'geodesic' (exact, on the mesh; "
-          "pose-invariant) or 'euclidean' (straight line; couples body parts that come close)",
+    Param("meshlp_distance", str, "fast-marching",
+          "distance in MeshLP's Gaussian: 'fast-marching' (on the mesh, fast marching on the intrinsic Delaunay "
+          "triangulation; pose-invariant), 'exact' (on the mesh, MMP: the MeshLP code's dtype='geodesic'; "
+          "10-15x slower) or 'euclidean' (straight line; couples body parts that come close)",
           choices=MESHLP_DISTANCES),
     Param("n_eigenpairs", int, 100,
           "MeshLP eigenpairs of the simplified mesh; HK1, HK2, SHK1 and SHK2 share them when equal", low=2),
@@ -133,7 +134,7 @@ class HeatKernelSetup:
     normalize_area: bool = True
     meshlp_time_factor: float = 1.0
     meshlp_cutoff: float = 3.0
-    meshlp_distance: str = "geodesic"
+    meshlp_distance: str = "fast-marching"
     n_eigenpairs: int = 100
 
     @classmethod
