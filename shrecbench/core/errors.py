@@ -29,3 +29,7 @@ class PluginError(ShrecbenchError):
 
 class DatasetError(ShrecbenchError):
     """A data set directory is missing, incomplete or inconsistent."""
+
+
+class UnsafePathError(ShrecbenchError, ValueError):
+    """A path read from a data set or a cache would lead outside its root (absolute, ``..``, a symlink out)."""

@@ -28,8 +28,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from shrecbench.core.errors import DatasetError, MeshError
-from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.errors import DatasetError, MeshError, UnsafePathError
+from shrecbench.core.geometry.files import atomic_write_bytes, inside
 from shrecbench.core.geometry.io import read_mesh, write_mesh
 from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.geometry.mesh import Mesh
@@ -115,17 +115,27 @@ class Dataset:
             raise DatasetError(f"{path}: unreadable manifest ({exc})") from None
         if manifest.get("format") != FORMAT_VERSION:
             raise DatasetError(f"{path}: manifest format {manifest.get('format')!r}, expected {FORMAT_VERSION}")
-        return cls(root, manifest)
+        try:
+            check_manifest_paths(root, manifest, str(path))
+            return cls(root, manifest)
+        except UnsafePathError as exc:
+            raise DatasetError(str(exc)) from None
+        except (TypeError, KeyError, AttributeError) as exc:
+            raise DatasetError(f"{path}: malformed manifest ({type(exc).__name__}: {exc})") from None
 
     @property
     def seed(self) -> int | None:
         return self.manifest.get("seed")
 
     def null_path(self, null: str) -> Path:
-        return self.root / self.nulls[null].file
+        return inside(self.root, self.nulls[null].file, f"{self.root / MANIFEST}: null shape {null!r} file")
 
     def shape_path(self, entry: ShapeEntry) -> Path:
-        return self.root / entry.file
+        return inside(self.root, entry.file, f"{self.root / MANIFEST}: shape {entry.id!r} file")
+
+    def correspondence_path(self, entry: ShapeEntry) -> Path:
+        """Where the ground truth of ``entry`` is (inside the data set, else an error)."""
+        return inside(self.root, entry.correspondence, f"{self.root / MANIFEST}: shape {entry.id!r} correspondence")
 
     def load_null(self, null: str) -> Mesh:
         """The null shape, checked against the manifest's hash (a mismatch is a :class:`DatasetError`)."""
@@ -146,7 +156,7 @@ class Dataset:
         return mesh if mesh is not None else self.regenerate(entry, problem).mesh
 
     def load_correspondence(self, entry: ShapeEntry) -> Correspondence:
-        path = self.root / entry.correspondence
+        path = self.correspondence_path(entry)
         try:
             with np.load(path, allow_pickle=False) as data:
                 corr = Correspondence(data["to_null"], data["from_null"])
@@ -182,8 +192,9 @@ class Dataset:
         mesh = Mesh(result.mesh.vertices, result.mesh.faces, name=entry.id)
         if entry.hash and mesh.content_hash != entry.hash:
             raise DatasetError(f"{hint} (rebuilt here it differs from the original: other poses or another version)")
+        corr_path = self.correspondence_path(entry)
         write_mesh(mesh, path)
-        atomic_write_bytes(self.root / entry.correspondence, _npz_bytes(to_null=result.correspondence.to_null,
+        atomic_write_bytes(corr_path, _npz_bytes(to_null=result.correspondence.to_null,
                                                                         from_null=result.correspondence.from_null))
         log.warning("%s: %s; regenerated it (same hash as the manifest's)", path, problem)
         from shrecbench.core.plugin.protocols import TransformedShape
@@ -222,6 +233,10 @@ class DatasetWriter:
             except json.JSONDecodeError:
                 old = {}
             if old.get("format") == FORMAT_VERSION and old.get("seed") == int(seed):
+                try:
+                    check_manifest_paths(self.root, old, str(existing))
+                except UnsafePathError as exc:
+                    raise DatasetError(str(exc)) from None
                 self.manifest["nulls"] = old.get("nulls", [])
                 self.manifest["shapes"] = old.get("shapes", [])
 
@@ -256,7 +271,7 @@ class DatasetWriter:
 
     def add_null(self, mesh: Mesh, source: str = "", repair: dict[str, int] | None = None) -> NullEntry:
         rel = f"null/{mesh.name}.off"
-        write_mesh(mesh, self.root / rel)
+        write_mesh(mesh, inside(self.root, rel, f"null shape {mesh.name!r}"))
         entry = NullEntry(mesh.name, rel, mesh.n_vertices, mesh.n_faces, mesh.content_hash, source, dict(repair or {}))
         self.manifest["nulls"] = [n for n in self.manifest["nulls"] if n["name"] != mesh.name] + [asdict(entry)]
         self._write_manifest()
@@ -307,10 +322,20 @@ def write_shape_files(
     shape_id = f"{null}.{klass}.{strength}"
     rel = f"shapes/{null}/{klass}.{strength}.off"
     rel_corr = f"shapes/{null}/{klass}.{strength}.corr.npz"
-    write_mesh(mesh, root / rel)
-    atomic_write_bytes(root / rel_corr, _npz_bytes(to_null=correspondence.to_null, from_null=correspondence.from_null))
+    write_mesh(mesh, inside(root, rel, f"shape {shape_id!r}"))
+    atomic_write_bytes(inside(root, rel_corr, f"shape {shape_id!r}"), _npz_bytes(to_null=correspondence.to_null, from_null=correspondence.from_null))
     return ShapeEntry(shape_id, null, klass, strength, rel, rel_corr, int(seed), dict(plugin), jsonable(params),
                       jsonable(info), mesh.n_vertices, mesh.content_hash)
+
+
+def check_manifest_paths(root: str | os.PathLike[str], manifest: dict[str, Any], where: str) -> None:
+    """Refuse a manifest with any file path that leads outside ``root`` (an :class:`UnsafePathError`
+    naming the entry); nothing is read or written."""
+    for null in manifest.get("nulls", []):
+        inside(root, null.get("file"), f"{where}: null shape {null.get('name')!r} file")
+    for shape in manifest.get("shapes", []):
+        for field_name in ("file", "correspondence"):
+            inside(root, shape.get(field_name), f"{where}: shape {shape.get('id')!r} {field_name}")
 
 
 def file_matches(path: str | os.PathLike[str], content_hash: str) -> bool:

@@ -36,6 +36,7 @@ from shrecbench.core.geometry.context import ShapeContext
 from shrecbench.core.bench.dataset import STRENGTHS, DatasetWriter, ShapeEntry, file_matches, shape_seed, write_shape_files
 from shrecbench.core.errors import DatasetError, ShrecbenchError
 from shrecbench.core.geometry.basic import face_edges
+from shrecbench.core.geometry.files import inside
 from shrecbench.core.geometry.io import is_mesh_file, read_mesh
 from shrecbench.core.geometry.jsonsafe import jsonable
 from shrecbench.core.geometry.mesh import Mesh
@@ -196,7 +197,9 @@ def _is_complete(writer: DatasetWriter, entry: ShapeEntry | None, seed: int, plu
         return False
     if entry.plugin.get("version") != plugin.meta["version"] or entry.params != jsonable(plugin.params):
         return False
-    return (writer.root / entry.correspondence).exists() and file_matches(writer.root / entry.file, entry.hash)
+    where = f"shape {entry.id!r}"
+    return inside(writer.root, entry.correspondence, where).exists() and file_matches(
+        inside(writer.root, entry.file, where), entry.hash)
 
 
 @dataclass(frozen=True)
@@ -322,7 +325,7 @@ def generate_dataset(
         mesh = meshes[null.path]
         mesh = Mesh(mesh.vertices, mesh.faces, name=null.name, source=mesh.source)
         old = writer.null_entry(null.name)
-        if old is None or old.hash != mesh.content_hash or not (writer.root / old.file).exists():
+        if old is None or old.hash != mesh.content_hash or not inside(writer.root, old.file, f"null shape {old.name!r}").exists():
             if old is not None and old.hash != mesh.content_hash:
                 writer.drop_shapes(null.name)
             writer.add_null(mesh, source=null.path.name, repair=repairs.get(null.path))

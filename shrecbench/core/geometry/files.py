@@ -1,11 +1,14 @@
-"""File-system helpers shared by every layer: atomic writes with the umask's file mode, file-name-safe names."""
+"""File-system helpers shared by every layer: atomic writes with the umask's file mode, file-name-safe names,
+the one rule confining a stored relative path to its root, a probe of whether a folder can be written."""
 
 from __future__ import annotations
 
 import os
 import re
 import tempfile
-from pathlib import Path
+from pathlib import Path, PurePosixPath
+
+from shrecbench.core.errors import UnsafePathError
 
 
 UNSAFE = re.compile(r"[^A-Za-z0-9_.=+-]+")
@@ -56,3 +59,47 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+
+def inside(root: str | os.PathLike[str], relative: object, what: str) -> Path:
+    """``root / relative``, refused unless it stays inside ``root``: the one rule for every path read
+    from a data set's manifest or from a cache.
+
+    ``relative`` must be a non-empty relative path without ``..`` (or ``\\``), and where it exists it
+    must not resolve (through symlinks) outside ``root``. Anything else is an
+    :class:`~shrecbench.core.errors.UnsafePathError` whose one line names ``what`` (the entry) and why.
+    Nothing is read or written.
+    """
+    def refuse(reason: str) -> UnsafePathError:
+        return UnsafePathError(f"{what}: {relative!r} {reason}; refusing to read or write it")
+
+    if not isinstance(relative, str) or not relative.strip():
+        raise refuse("is not a relative file path")
+    if "\x00" in relative or "\\" in relative:
+        raise refuse("holds a NUL or backslash")
+    pure = PurePosixPath(relative)
+    if pure.is_absolute() or os.path.isabs(relative):
+        raise refuse(f"is an absolute path (it must be relative to {root})")
+    if ".." in pure.parts:
+        raise refuse(f"goes up with '..' (it must stay inside {root})")
+    base = Path(root)
+    path = base / relative
+    real_root = os.path.realpath(base)
+    real = os.path.realpath(path)
+    if os.path.commonpath([real_root, real]) != real_root:
+        raise refuse(f"resolves through a symlink to {real}, outside {root}")
+    return path
+
+
+def writable_dir(path: str | os.PathLike[str]) -> tuple[bool, str]:
+    """Whether a file can be created in the folder ``path`` (made if missing), and if not, why.
+
+    Tries it (a permission check alone is wrong on a read-only mount or for root)."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".probe.", suffix=".part", dir=path)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        return False, f"{type(exc).__name__}: {exc.strerror or exc}"
+    return True, ""

@@ -2,7 +2,9 @@
 
 OFF is parsed here with numpy's C tokenizer (the benchmark's data is OFF, and a generic
 reader is 10x slower on it). OBJ, PLY and STL go through pymeshlab, which reads and writes
-them well. Every failure is a :class:`MeshError` that names the file and the problem.
+them well, in a child process (:mod:`~shrecbench.core.geometry.isolated_read`) after the checks
+of :mod:`~shrecbench.core.geometry.declared`, so no file can crash or exhaust the command; OFF's
+declared counts are checked against its size before anything is parsed. Every failure is a :class:`MeshError` that names the file and the problem.
 Writes are atomic: the file appears complete under its name or not at all.
 """
 
@@ -21,7 +23,9 @@ import numpy as np
 
 from shrecbench.core.errors import MeshError
 from shrecbench.core.geometry.mesh import Mesh
+from shrecbench.core.geometry.declared import check_declared, check_off_counts
 from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.geometry.isolated_read import read_isolated
 from shrecbench.core.geometry.validate import check_arrays, inspect_mesh
 
 log = logging.getLogger(__name__)
@@ -108,6 +112,7 @@ def _parse_off(raw: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise MeshError(path, "empty mesh: the OFF header declares no vertices")
     if n_faces <= 0:
         raise MeshError(path, "mesh has no faces (the OFF header declares 0 faces)")
+    check_off_counts(path, n_vertices, n_faces, len(body))
     newlines = np.flatnonzero(np.frombuffer(body.encode("ascii"), dtype=np.uint8) == 10)
     if newlines.size < n_vertices - 1:
         raise MeshError(path, f"OFF file ends after {newlines.size + 1} of {n_vertices} vertices")
@@ -181,28 +186,17 @@ def _keep_working_directory() -> Iterator[None]:
 
 
 def _read_with_pymeshlab(raw: bytes, fmt: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
-    import pymeshlab
-
-    with _keep_working_directory(), tempfile.TemporaryDirectory(prefix="shrecbench-") as tmp:
-        local = Path(tmp) / f"mesh{fmt}"
-        local.write_bytes(raw)
-        meshset = pymeshlab.MeshSet()
-        try:
-            meshset.load_new_mesh(str(local))
-        except Exception as exc:  # pymeshlab raises its own exception type for every failure
-            raise MeshError(path, f"cannot parse as {fmt[1:].upper()} ({exc})") from None
-        mesh = meshset.current_mesh()
-        vertices = mesh.vertex_matrix().astype(np.float64)
-        faces = mesh.face_matrix().astype(np.int64)
-        if fmt in (".obj", ".ply") and faces.shape[0]:
-            sizes = [len(p) for p in mesh.polygonal_face_list()]
-            big = [i for i, s in enumerate(sizes) if s != 3]
-            if big:
-                raise MeshError(
-                    path,
-                    f"non-triangle face: face {big[0]} has {sizes[big[0]]} vertices "
-                    f"({len(big)} such faces; only triangles are supported)",
-                )
+    check_declared(raw, fmt, path)
+    vertices, faces, sizes = read_isolated(raw, fmt, path)
+    if fmt in (".obj", ".ply") and faces.shape[0]:
+        big = np.flatnonzero(sizes != 3)
+        if big.size:
+            first = int(big[0])
+            raise MeshError(
+                path,
+                f"non-triangle face: face {first} has {int(sizes[first])} vertices "
+                f"({big.size} such faces; only triangles are supported)",
+            )
     if faces.shape[0] == 0:
         raise MeshError(path, "mesh has no faces (a point cloud is not a surface)")
     return vertices, faces

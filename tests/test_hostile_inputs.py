@@ -1,0 +1,229 @@
+"""Hostile data sets, meshes and caches (issue 21, findings 1, 2, 4, 5, 6).
+
+Each test is named after the finding it covers. A manifest may not lead outside its data set, a
+crafted mesh file may not crash or exhaust the command, a stored result or context entry that was
+edited is a miss, a read-only run cache is read and the run goes on, and a plugin cannot make the
+mesh it was handed writable. The last test runs the main commands and checks that no file beside
+their data set, output folder and caches changed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from shrecbench.core import Mesh, read_mesh, write_mesh
+from shrecbench.core.bench.dataset import Dataset, DatasetWriter
+from shrecbench.core.errors import DatasetError, ShrecbenchError
+from shrecbench.testing import icosphere
+
+EVIL_OBJ = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9999999999999\n"
+"""The 44-byte OBJ of the issue: a face index far past the three vertices (pymeshlab segfaults on it)."""
+
+HUGE_PLY = (
+    b"ply\nformat binary_little_endian 1.0\nelement vertex 100000000\nproperty float x\nproperty float y\n"
+    b"property float z\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n"
+)
+"""A 177-byte PLY header declaring 10^8 vertices and holding none (pymeshlab allocates ~8 GB for it)."""
+
+
+def cli(
+    *args: str, cwd: Path | None = None, memory: int | None = None, timeout: float = 300
+) -> subprocess.CompletedProcess:
+    """``python -m shrecbench ARGS`` in a subprocess (a crash cannot take pytest down); ``memory`` caps
+    its address space (bytes), so a reader that allocates without bound fails fast instead of
+    exhausting the machine."""
+
+    def limit() -> None:
+        if memory is not None:
+            resource.setrlimit(resource.RLIMIT_AS, (memory, memory))
+
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    return subprocess.run(
+        [sys.executable, "-m", "shrecbench", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=timeout,
+        preexec_fn=limit,
+    )
+
+
+def generated(tmp_path: Path) -> Path:
+    """A data set generated from a sphere (null shape ``ball``, class ``scale`` at strength 1), so a
+    damaged shape is rebuilt with the manifest's hash and rewritten: what a traversal would abuse."""
+    from shrecbench.core.bench.generate import generate_dataset
+
+    nulls = tmp_path / "nulls"
+    nulls.mkdir()
+    sphere = icosphere(3, radius=20.0)
+    write_mesh(Mesh(sphere.vertices, sphere.faces, name="ball"), nulls / "ball.off")
+    generate_dataset(nulls, tmp_path / "data", classes=["scale"], strengths=[1])
+    return tmp_path / "data"
+
+
+def edit_manifest(root: Path, change) -> None:  # type: ignore[no-untyped-def]
+    manifest = json.loads((root / "manifest.json").read_text())
+    change(manifest)
+    (root / "manifest.json").write_text(json.dumps(manifest))
+
+
+def one_line_error(result: subprocess.CompletedProcess) -> str:
+    lines = [line for line in result.stderr.splitlines() + result.stdout.splitlines() if line.startswith("Error")]
+    assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    assert len(lines) == 1, (result.stdout, result.stderr)
+    return lines[0]
+
+
+# -- 1: every path of a manifest stays inside its data set ----------------------------------------------
+
+
+def _outside_cases(tmp_path: Path) -> dict:
+    victim = tmp_path / "outside" / "victim.npz"
+    link = tmp_path / "outside" / "linked"
+    return {
+        "shape file with ..": (
+            lambda m: m["shapes"][0].update(file="../outside/victim.off"),
+            "shape 'ball.scale.1' file",
+        ),
+        "absolute correspondence": (
+            lambda m: m["shapes"][0].update(correspondence=str(victim)),
+            "shape 'ball.scale.1' correspondence",
+        ),
+        "null file with ..": (
+            lambda m: m["nulls"][0].update(file="null/../../outside/victim.off"),
+            "null shape 'ball' file",
+        ),
+        "symlink out": (
+            lambda m: (
+                (Path(m["_root"]) / "shapes" / "link").symlink_to(link, target_is_directory=True)
+                or m["shapes"][0].update(correspondence="shapes/link/victim.npz")
+            ),
+            "shape 'ball.scale.1' correspondence",
+        ),
+    }
+
+
+@pytest.mark.parametrize("case", ["shape file with ..", "absolute correspondence", "null file with ..", "symlink out"])
+def test_1_a_manifest_path_outside_the_data_set_is_a_one_line_error_and_nothing_outside_is_written(tmp_path, case):
+    root = generated(tmp_path)
+    outside = tmp_path / "outside"
+    (outside / "linked").mkdir(parents=True)
+    for name in ("victim.off", "victim.npz", "linked/victim.npz"):
+        (outside / name).write_text(f"precious {name}\n")
+    before = {p: p.read_bytes() for p in outside.rglob("*") if p.is_file()}
+    change, entry = _outside_cases(tmp_path)[case]
+
+    def edit(manifest: dict) -> None:
+        manifest["_root"] = str(root)
+        change(manifest)
+        del manifest["_root"]
+
+    edit_manifest(root, edit)
+    line = one_line_error(
+        cli("evaluate", "-d", "random", "--data", str(root), "-o", str(tmp_path / "out"), "--no-progress")
+    )
+    assert "manifest.json" in line and entry in line, line
+    assert {p: p.read_bytes() for p in outside.rglob("*") if p.is_file()} == before
+    assert not (tmp_path / "out" / "units").exists()
+
+
+def test_1_regenerate_never_writes_outside_even_from_an_unchecked_manifest(tmp_path):
+    root = generated(tmp_path)
+    victim = tmp_path / "victim.npz"
+    victim.write_bytes(b"precious")
+    manifest = json.loads((root / "manifest.json").read_text())
+    manifest["shapes"][0]["correspondence"] = str(victim)
+    dataset = Dataset(root, manifest)  # built directly, without open()'s check
+    with pytest.raises(ShrecbenchError, match="correspondence"):
+        dataset.regenerate(dataset.shapes[0], "damaged")
+    with pytest.raises(ShrecbenchError, match="correspondence"):
+        dataset.load_correspondence(dataset.shapes[0])
+    assert victim.read_bytes() == b"precious"
+
+
+def test_1_generation_refuses_an_existing_manifest_that_points_outside(tmp_path):
+    root = generated(tmp_path)
+    edit_manifest(root, lambda m: m["shapes"][0].update(file="/etc/passwd"))
+    with pytest.raises(DatasetError, match="absolute path"):
+        DatasetWriter(root, seed=0, generator={})
+
+
+# -- 2: no mesh file crashes or exhausts the command ------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["inspect", "dataset generate", "evaluate"])
+def test_2_an_obj_with_a_face_index_out_of_range_is_a_one_line_error_not_a_segfault(tmp_path, command):
+    folder = tmp_path / "meshes"
+    folder.mkdir()
+    (folder / "evil.obj").write_bytes(EVIL_OBJ)
+    args = {
+        "inspect": ["inspect", str(folder / "evil.obj")],
+        "dataset generate": ["dataset", "generate", str(folder), str(tmp_path / "gen")],
+        "evaluate": ["evaluate", "-d", "random", "--data", str(folder), "-o", str(tmp_path / "out"), "--no-progress"],
+    }
+    result = cli(*args[command])
+    assert result.returncode == 2, (result.returncode, result.stdout, result.stderr)  # main: -11 (SIGSEGV)
+    text = result.stdout + result.stderr
+    assert "evil.obj" in text and "out of range" in text and "Traceback" not in text, text
+
+
+def test_2_a_reader_crash_is_an_error_naming_the_file_and_the_signal(tmp_path):
+    """The same OBJ with the check before the reader switched off: the crash stays in the child."""
+    path = tmp_path / "evil.obj"
+    path.write_bytes(EVIL_OBJ)
+    script = (
+        "import sys; from shrecbench.core.geometry import io\n"
+        "io.check_declared = lambda *a: None\n"
+        "try:\n    io.read_mesh(sys.argv[1])\nexcept io.MeshError as e:\n    print(e)\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, (result.returncode, result.stderr)  # main: -11, the test's own process died
+    assert f"{path}: reader crashed (signal 11" in result.stdout
+
+
+def test_2_a_ply_header_declaring_1e8_vertices_is_refused_before_any_allocation(tmp_path):
+    path = tmp_path / "big.ply"
+    path.write_bytes(HUGE_PLY)
+    assert len(HUGE_PLY) == 177
+    result = cli("inspect", str(path), memory=1536 * 2**20)  # main needs ~8 GB here
+    line = one_line_error(result)
+    assert "big.ply" in line and "declares 100000000 vertex" in line, line
+
+
+@pytest.mark.parametrize(
+    "name, data, problem",
+    [
+        ("huge.off", b"OFF\n100000000 100000000 0\n0 0 0\n", "declares 100000000 vertices"),
+        ("huge.stl", b"\0" * 80 + (10**8).to_bytes(4, "little") + b"\0" * 50, "declares 100000000 triangles"),
+        (
+            "ascii-huge.ply",
+            b"ply\nformat ascii 1.0\nelement vertex 50\nproperty float x\nproperty float y\n"
+            b"property float z\nend_header\n0 0 0\n",
+            "declares 50 vertex",
+        ),
+    ],
+)
+def test_2_declared_counts_beyond_the_file_size_are_refused(tmp_path, name, data, problem):
+    """In a subprocess with a memory cap and a timeout: on main, pymeshlab spins on the STL for minutes."""
+    path = tmp_path / name
+    path.write_bytes(data)
+    line = one_line_error(cli("inspect", str(path), memory=1536 * 2**20, timeout=60))
+    assert str(path) in line and problem in line, line
+
+
+def test_2_valid_obj_ply_stl_still_read_with_negative_obj_indices(tmp_path):
+    sphere = icosphere(2)
+    for fmt in (".ply", ".stl"):
+        write_mesh(sphere, tmp_path / f"s{fmt}")
+        assert read_mesh(tmp_path / f"s{fmt}").n_faces == sphere.n_faces
+    (tmp_path / "neg.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n")
+    assert read_mesh(tmp_path / "neg.obj").faces.tolist() == [[0, 1, 2]]
