@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from shrecbench.core import Mesh, read_mesh, write_mesh
@@ -227,3 +228,78 @@ def test_2_valid_obj_ply_stl_still_read_with_negative_obj_indices(tmp_path):
         assert read_mesh(tmp_path / f"s{fmt}").n_faces == sphere.n_faces
     (tmp_path / "neg.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n")
     assert read_mesh(tmp_path / "neg.obj").faces.tolist() == [[0, 1, 2]]
+
+
+# -- 4: a stored result or context entry that was edited is a miss, with a warning naming it -------------
+
+
+def _run(data: Path, out: Path, cache: Path | None, detectors=("random:count=10",), **kw):  # type: ignore[no-untyped-def]
+    from shrecbench.core.bench.runner import evaluate
+
+    return evaluate(list(detectors), data=data, out=out, cache=cache, isolate=False, progress=False, **kw)
+
+
+def _values(frame) -> dict:  # type: ignore[no-untyped-def]
+    ok = frame[frame["status"] == "ok"]
+    return {(r.shape, r.setting, r.metric): r.value for r in ok.itertuples()}
+
+
+def test_4_an_edited_unit_record_in_a_shared_run_cache_is_a_miss_with_a_warning(tmp_path, sphere_dataset, caplog):
+    data = sphere_dataset(tmp_path / "data", classes=("scale",), strengths=(1,))
+    cache = tmp_path / "cache"
+    honest = _values(_run(data, tmp_path / "a", cache))
+    shared = sorted((cache / "results" / "units").rglob("*.json"))
+    assert shared
+    record = json.loads(shared[0].read_text())
+    metric = next(iter(record["metrics"].values()))
+    name = next(iter(metric["values"]))
+    metric["values"][name] = 98.77  # another user of the cache sets a result
+    shared[0].write_text(json.dumps(record))
+    with caplog.at_level("WARNING"):
+        again = _values(_run(data, tmp_path / "b", cache))
+    assert again == honest  # main: the poisoned 98.77 is reported, status ok
+    assert 98.77 not in again.values()
+    assert any(str(shared[0]) in m and "does not check out" in m for m in caplog.messages), caplog.messages
+
+
+def test_4_an_edited_unit_record_in_the_output_folder_is_recomputed_on_resume(tmp_path, sphere_dataset, caplog):
+    data = sphere_dataset(tmp_path / "data", classes=("scale",), strengths=(1,))
+    honest = _values(_run(data, tmp_path / "out", None))
+    path = sorted((tmp_path / "out" / "units").rglob("*.json"))[0]
+    path.write_text(path.read_text().replace('"status": "ok"', '"status": "ok", "n_points": 3', 1))
+    with caplog.at_level("WARNING"):
+        assert _values(_run(data, tmp_path / "out", None, resume=True)) == honest
+    assert any(str(path) in m and "does not check out" in m for m in caplog.messages), caplog.messages
+
+
+def test_4_a_context_entry_moved_to_another_key_is_a_miss_with_a_warning(tmp_path, caplog):
+    """The digest covers the key: an entry whose key was rewritten (its arrays' digest kept) is refused."""
+    from shrecbench.core.geometry.diskcache import DiskCache
+
+    cache = DiskCache(tmp_path)
+    cache.store("ab" * 32, "eigen-k=10", {"values": np.arange(10.0)})
+    with np.load(cache.path("ab" * 32, "eigen-k=10")) as stored:
+        arrays = {n: stored[n] for n in stored.files}
+    meta = json.loads(bytes(arrays["__meta__"]).decode())
+    meta["key"] = "eigen-k=20"
+    arrays["__meta__"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+    target = cache.path("ab" * 32, "eigen-k=20")
+    np.savez(target.with_suffix(""), **arrays)
+    with caplog.at_level("WARNING"):
+        assert cache.load("ab" * 32, "eigen-k=20") is None  # main: the k=10 arrays, as if k=20
+    assert any(str(target) in m and "does not check out" in m for m in caplog.messages), caplog.messages
+    assert cache.load("ab" * 32, "eigen-k=10")["values"].tolist() == list(range(10))
+
+
+def test_4_an_edited_null_shape_output_is_a_miss(tmp_path):
+    from shrecbench.core.bench.store import ResultsStore
+    from shrecbench.core.plugin.protocols import MethodOutput
+
+    store = ResultsStore(tmp_path)
+    store.write_null("ball", "random", "k" * 40, MethodOutput(points=np.arange(5)))
+    path = store.null_path("ball", "random", "k" * 40)
+    with np.load(path) as stored:
+        arrays = {n: stored[n] for n in stored.files}
+    arrays["points"] = np.arange(5) + 1
+    np.savez(path.with_suffix(""), **arrays)
+    assert store.load_null("ball", "random", "k" * 40) is None

@@ -22,11 +22,18 @@ from ``OUT`` is looked up there (and copied into ``OUT``) before it is computed.
 (mesh hashes, generation facts, method and metric identities), not paths, so a new ``--out`` on
 the same data reuses what an earlier run computed. Failures are never shared: a fresh run tries
 again.
+
+Every unit record carries ``digest``, a SHA-256 of its content and key, checked on every read: a
+record edited by hand (or damaged) is a miss, with a warning naming the file, and is recomputed.
+A writer who recomputes the digest is not caught: whoever can write a shared results cache can
+change the results of everyone who reads it (docs/scaling.md, "Trust"). A shared cache that cannot be
+written is read, never written (``shared_writable``; the run warns once).
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import json
 import logging
@@ -88,9 +95,12 @@ def slug(text: str) -> str:
 class ResultsStore:
     """A results directory (see the module docstring)."""
 
-    def __init__(self, root: str | os.PathLike[str], shared: str | os.PathLike[str] | None = None):
+    def __init__(self, root: str | os.PathLike[str], shared: str | os.PathLike[str] | None = None,
+                 shared_writable: bool = True):
         self.root = Path(root)
         self.shared = Path(shared) if shared is not None else None
+        self.shared_writable = shared_writable
+        """``False``: the shared results cache is only read (set after the first write there that fails)."""
 
     def __repr__(self) -> str:
         return f"ResultsStore({str(self.root)!r})"
@@ -125,7 +135,7 @@ class ResultsStore:
         atomic_write_bytes(path, data)
         shared = self.shared_unit_path(record["key"])
         if shared is not None and record.get("status") == "ok":
-            _write_shared(shared, data)
+            self._write_shared(shared, data)
         return path
 
     def read_unit(self, shape: str, setting: str, key: str) -> dict[str, Any] | None:
@@ -155,15 +165,37 @@ class ResultsStore:
         except (OSError, ValueError) as exc:
             log.warning("unreadable result %s (%s); it will be recomputed", path, _first_line(exc))
             return None
-        return record if record.get("key") == key and record.get("format") == FORMAT else None
+        if record.get("key") != key or record.get("format") != FORMAT:
+            return None
+        if record.pop("digest", None) != record_digest(record):
+            log.warning("result %s does not check out (its digest of content and key differs: edited or damaged); "
+                        "it will be recomputed", path)
+            return None
+        return record
 
     def all_units(self) -> Iterator[dict[str, Any]]:
-        """Every readable unit record in the store (of any run)."""
+        """Every readable unit record in the store (of any run) whose digest checks out."""
         for path in sorted((self.root / "units").glob("*/*.json")):
             try:
-                yield json.loads(path.read_text())
+                record = json.loads(path.read_text())
             except (OSError, json.JSONDecodeError):
                 continue
+            if isinstance(record, dict) and record.pop("digest", None) == record_digest(record):
+                yield record
+            else:
+                log.warning("result %s does not check out (its digest of content and key differs); left out", path)
+
+    def _write_shared(self, path: Path, data: bytes) -> None:
+        """Write an entry of the shared results cache; a failure there (a full disk, a read-only cache)
+        warns once and makes the shared cache read-only for this store."""
+        if not self.shared_writable:
+            return
+        try:
+            atomic_write_bytes(path, data)
+        except OSError as exc:
+            self.shared_writable = False
+            log.warning("could not write the shared results cache entry %s (%s); it is only read from now on",
+                        path, _first_line(exc))
 
     # -- null-shape outputs ------------------------------------------------------------------------
 
@@ -179,13 +211,14 @@ class ResultsStore:
                 arrays["points"] = np.asarray(output.points, dtype=np.int64)
             if output.descriptors is not None:
                 arrays["descriptors"] = np.asarray(output.descriptors)
+        meta["digest"] = null_digest(meta, arrays)
         arrays["meta"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
         buffer = io.BytesIO()
         np.savez(buffer, **arrays)
         atomic_write_bytes(self.null_path(null, setting, key), buffer.getvalue())
         shared = self.shared_null_path(key)
         if shared is not None and output is not None and not error:
-            _write_shared(shared, buffer.getvalue())
+            self._write_shared(shared, buffer.getvalue())
 
     def shared_null_path(self, key: str) -> Path | None:
         return None if self.shared is None else self.shared / "null" / key[:2] / f"{key}.npz"
@@ -220,6 +253,9 @@ class ResultsStore:
                 descriptors = data["descriptors"] if "descriptors" in data.files else None
             if not isinstance(meta, dict) or meta.get("format") != FORMAT or meta.get("key") != key:
                 raise ValueError("written for another setting or format")
+            arrays = {n: a for n, a in (("points", points), ("descriptors", descriptors)) if a is not None}
+            if meta.get("digest") != null_digest(meta, arrays):
+                raise ValueError("its digest of content and key differs: edited or damaged")
         except Exception as exc:  # noqa: BLE001 - any unreadable file is a miss, never a crash
             log.warning("unreadable null-shape output %s (%s); it will be recomputed", path, _first_line(exc))
             return None
@@ -319,16 +355,31 @@ def records_to_frame(records: Iterable[dict[str, Any]]) -> pd.DataFrame:
     return frame
 
 
+def _canonical(record: dict[str, Any]) -> str:
+    return json.dumps(record, sort_keys=True, default=str)
+
+
+def record_digest(record: dict[str, Any]) -> str:
+    """SHA-256 of a unit record's content (its ``key`` included), as read back from JSON, without ``digest``."""
+    content = {k: v for k, v in record.items() if k != "digest"}
+    return hashlib.sha256(_canonical(content).encode()).hexdigest()
+
+
+def null_digest(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 of a null-shape output: its metadata (key included, ``digest`` left out) and arrays."""
+    h = hashlib.sha256(_canonical({k: v for k, v in meta.items() if k != "digest"}).encode())
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name} {a.dtype.str} {a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 def _record_json(record: dict[str, Any]) -> str:
-    return json.dumps(jsonable(record, nonfinite_as_text=False), sort_keys=True, default=str) + "\n"
-
-
-def _write_shared(path: Path, data: bytes) -> None:
-    """Write an entry of the shared results cache; a failure there (a full disk, a read-only cache) only warns."""
-    try:
-        atomic_write_bytes(path, data)
-    except OSError as exc:
-        log.warning("could not write the shared results cache entry %s (%s)", path, _first_line(exc))
+    """The file text of a unit record, with its ``digest`` (computed on the record as JSON reads it back)."""
+    content = json.loads(_canonical(jsonable({k: v for k, v in record.items() if k != "digest"},
+                                             nonfinite_as_text=False)))
+    return _canonical({**content, "digest": record_digest(content)}) + "\n"
 
 
 class ResultsTableError(ShrecbenchError):
