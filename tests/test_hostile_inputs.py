@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from shrecbench.core import Mesh, read_mesh, write_mesh
@@ -303,3 +304,92 @@ def test_4_an_edited_null_shape_output_is_a_miss(tmp_path):
     arrays["points"] = np.arange(5) + 1
     np.savez(path.with_suffix(""), **arrays)
     assert store.load_null("ball", "random", "k" * 40) is None
+
+
+# -- 5: a run cache that cannot be written is read, with one warning ---------------------------------------
+
+
+@pytest.fixture()
+def read_only(monkeypatch):  # type: ignore[no-untyped-def]
+    """Make every file creation under a folder fail with EROFS, as on a read-only mount (the tests run
+    as root here, for whom a chmod does not stop a write)."""
+    import errno
+    import tempfile
+
+    folders: list[str] = []
+    real = tempfile.mkstemp
+
+    def mkstemp(*args, dir=None, **kwargs):  # type: ignore[no-untyped-def]
+        if dir is not None and any(os.path.abspath(dir).startswith(f) for f in folders):
+            raise OSError(errno.EROFS, "Read-only file system", str(dir))
+        return real(*args, dir=dir, **kwargs)
+
+    monkeypatch.setattr(tempfile, "mkstemp", mkstemp)
+    return lambda folder: folders.append(os.path.abspath(folder))
+
+
+def test_5_a_read_only_run_cache_is_read_with_one_warning_and_the_run_goes_on(
+    tmp_path, sphere_dataset, caplog, read_only
+):
+    data = sphere_dataset(tmp_path / "data", classes=("scale", "noise"), strengths=(1,))
+    cache = tmp_path / "cache"
+    first = _run(data, tmp_path / "a", cache, classes=["scale"])
+    read_only(cache)
+    with caplog.at_level("WARNING"):
+        frame = _run(data, tmp_path / "b", cache, detectors=("random:count=10", "harris3d"))
+    assert set(frame["status"]) == {"ok"}, frame[["shape", "setting", "status", "error"]]  # main: all failed
+    assert _values(frame.query("`class` == 'scale' and setting == 'random:count=10'")) == _values(first)
+    warnings = [m for m in caplog.messages if "cannot be written" in m]
+    assert len(warnings) == 1 and str(cache) in warnings[0], caplog.messages
+
+
+def test_5_a_disk_cache_whose_write_fails_warns_once_and_is_read_only(tmp_path, caplog, read_only):
+    from shrecbench.core.geometry.diskcache import DiskCache
+
+    cache = DiskCache(tmp_path / "c")
+    read_only(tmp_path / "c")
+    with caplog.at_level("WARNING"):
+        assert cache.store("cd" * 32, "a", {"x": np.zeros(3)}) is None
+        assert cache.store("cd" * 32, "b", {"x": np.zeros(3)}) is None
+    assert len([m for m in caplog.messages if "cannot be written" in m]) == 1
+    assert not cache.writable
+
+
+def _can_mount_read_only(folder: Path) -> bool:
+    import shutil
+
+    if shutil.which("unshare") is None:
+        return False
+    probe = subprocess.run(
+        ["unshare", "-m", "sh", "-c", f"mount --bind -o ro '{folder}' '{folder}'"], capture_output=True, timeout=30
+    )
+    return probe.returncode == 0
+
+
+def test_5_evaluate_on_a_read_only_mounted_run_cache_with_workers(tmp_path, sphere_dataset):
+    """The probe of the issue: the run cache on a read-only bind mount, two isolated workers."""
+    data = sphere_dataset(tmp_path / "data", classes=("scale", "noise"), strengths=(1,))
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    if not _can_mount_read_only(cache):
+        pytest.skip("needs unshare and mount (a private mount namespace)")
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "SHRECBENCH_RUN_CACHE": str(cache)}
+    command = [sys.executable, "-m", "shrecbench", "evaluate", "-d", "random", "-d", "harris3d", "--data", str(data)]
+    first = subprocess.run(
+        [*command, "-o", str(tmp_path / "a"), "--no-progress"], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert first.returncode == 0, first.stderr
+    mounted = f"mount --bind -o ro '{cache}' '{cache}' && exec \"$@\""
+    result = subprocess.run(
+        ["unshare", "-m", "sh", "-c", mounted, "sh", *command, "-o", str(tmp_path / "b"), "-j", "2", "--no-progress"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr  # main: exit 1, harris3d failed on every shape
+    warnings = [line for line in result.stderr.splitlines() if "cannot be written" in line]
+    assert len(warnings) == 1 and "Read-only file system" in warnings[0], result.stderr
+    frame = pd.read_csv(tmp_path / "b" / "results.csv")
+    assert set(frame["status"]) == {"ok"}
+    assert _values(frame) == _values(pd.read_csv(tmp_path / "a" / "results.csv"))

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from shrecbench.core.geometry.context import ShapeContext
     from shrecbench.core.bench.dataset import ShapeEntry
     from shrecbench.core.bench.store import ResultsStore
+    from shrecbench.core.geometry.diskcache import DiskCache
     from shrecbench.core.plugin.registry import Registry
 
 log = logging.getLogger(__name__)
@@ -143,12 +144,20 @@ class RunConfig:
     """Recompute methods that failed on a null shape instead of reusing the stored failure."""
     results_cache: str | None = None
     """The shared results cache (units and null outputs by key, across runs); ``None`` for none."""
+    caches_writable: bool = True
+    """``False``: the run cache (``cache`` and ``results_cache``) cannot be written; it is only read."""
 
     def open_store(self) -> "ResultsStore":
         """The run's results store, with its shared results cache."""
         from shrecbench.core.bench.store import ResultsStore
 
-        return ResultsStore(self.store, self.results_cache)
+        return ResultsStore(self.store, self.results_cache, shared_writable=self.caches_writable)
+
+    def disk_cache(self) -> "DiskCache | None":
+        """The shape-context disk cache (read-only when the run cache cannot be written), or ``None``."""
+        from shrecbench.core.geometry.diskcache import DiskCache
+
+        return None if self.cache is None else DiskCache(self.cache, writable=self.caches_writable)
 
 
 @dataclass(frozen=True)
@@ -372,7 +381,7 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
         dataset = Dataset.open(config.dataset)
         null_hash = dataset.nulls[job.null].hash
         mesh = dataset.load_null(job.null)
-        ctx = ShapeContext(mesh, config.cache)
+        ctx = ShapeContext(mesh, config.disk_cache())
         outputs = _Outputs(mesh, ctx, registry)
         metrics = _metrics(config, registry)
         done: dict[str, Any] = {"null": job.null, "computed": [], "failed": []}
@@ -429,8 +438,8 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             mesh = dataset.load_shape(entry)
             corr = dataset.load_correspondence(entry)
             corr.check(null_mesh.n_vertices, mesh.n_vertices)
-            null_ctx = ShapeContext(null_mesh, config.cache)
-            ctx = ShapeContext(mesh, config.cache if config.cache_shapes else None, length_unit=null_ctx.length_unit)
+            null_ctx = ShapeContext(null_mesh, config.disk_cache())
+            ctx = ShapeContext(mesh, null_ctx.cache if config.cache_shapes else None, length_unit=null_ctx.length_unit)
             pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, **pair_facts(entry, registry))
             outputs = _Outputs(mesh, ctx, registry)
         except Exception as exc:

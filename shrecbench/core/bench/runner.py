@@ -48,6 +48,7 @@ from shrecbench.core.bench.jobs import (
 )
 from shrecbench.core.bench.progress import Progress
 from shrecbench.core.plugin.registry import Registry
+from shrecbench.core.bench.cache_access import caches_writable
 from shrecbench.core.bench.store import FORMAT, ResultsStore, records_to_frame
 from shrecbench.core.bench.vocabulary import Vocabulary
 
@@ -480,13 +481,14 @@ def evaluate(
             raise ShrecbenchError(f"{out} holds results on the data set {previous['dataset']}, not {root}: "
                                   "choose another --out to evaluate another data set")
         cache_dir, results_cache = cache_dirs(cache)
+        writable = caches_writable(cache_dir, results_cache)
         workers = executor is None and scheduler is None and (jobs > 1 or isolate)
         if workers and threads is None:
             threads = threads_per_worker(jobs)
         if scheduler is not None and threads is None:
             threads = 1  # a Dask worker process runs one job at a time on one core (docs/scaling.md)
         config = RunConfig(str(root), str(out.resolve()), tuple(specs), tuple(metric_list), cache_dir, cache_shapes,
-                           tuple(plugins), threads, retry_failed, results_cache)
+                           tuple(plugins), threads, retry_failed, results_cache, writable)
         the_plan = plan(registry, config, dataset, classes, strengths, nulls, retry_failed)
         run = {
             "format": FORMAT, "dataset": str(root), "methods": [s.label for s in specs],
