@@ -393,3 +393,51 @@ def test_5_evaluate_on_a_read_only_mounted_run_cache_with_workers(tmp_path, sphe
     frame = pd.read_csv(tmp_path / "b" / "results.csv")
     assert set(frame["status"]) == {"ok"}
     assert _values(frame) == _values(pd.read_csv(tmp_path / "a" / "results.csv"))
+
+
+# -- 6: the mesh handed to a plugin cannot be made writable ------------------------------------------------
+
+MEDDLE = """
+import numpy as np
+from shrecbench.core import hookimpl
+
+
+class Meddle:
+    def detect(self, mesh, ctx):
+        vertices = mesh.vertices
+        while vertices.base is not None and isinstance(vertices.base, np.ndarray):
+            vertices = vertices.base
+        vertices.setflags(write=True)
+        if "." in mesh.name:  # a transformed shape: stretched for the plugins after this one
+            vertices[:, 0] *= 3.0
+        return np.arange(0, mesh.n_vertices, 7)
+
+
+@hookimpl
+def shrecbench_register_detectors(register):
+    register("meddle", Meddle, version="1", summary="stretches the shape it is handed")
+"""
+
+
+def test_6_a_plugin_cannot_make_the_mesh_writable_and_change_it_for_the_next(tmp_path, sphere_dataset, monkeypatch):
+    (tmp_path / "plug").mkdir()
+    (tmp_path / "plug" / "sbmeddle.py").write_text(MEDDLE)
+    monkeypatch.syspath_prepend(str(tmp_path / "plug"))
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    alone = _values(_run(data, tmp_path / "a", None, detectors=("harris3d",)))
+    frame = _run(data, tmp_path / "b", None, detectors=("meddle", "harris3d"), plugins=["sbmeddle"])
+    meddle = frame[frame["setting"] == "meddle"]
+    assert set(meddle["status"]) == {"failed"}, meddle[["status", "error"]]  # main: ok, the shape stretched
+    assert meddle["error"].str.contains("WRITEABLE").all(), meddle["error"].tolist()
+    assert _values(frame[frame["setting"] == "harris3d"]) == alone
+
+
+def test_6_mesh_arrays_stay_unwritable_through_every_route():
+    import pickle
+
+    mesh = icosphere(1)
+    for m in (mesh, pickle.loads(pickle.dumps(mesh)), Mesh(mesh.vertices.copy(), mesh.faces.copy())):
+        arrays = [m.vertices, m.faces, *(a.base for a in (m.vertices, m.faces) if isinstance(a.base, np.ndarray))]
+        for array in arrays:
+            with pytest.raises(ValueError, match="WRITEABLE"):
+                array.setflags(write=True)

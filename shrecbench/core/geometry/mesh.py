@@ -9,19 +9,25 @@ from functools import cached_property
 import numpy as np
 
 
+def _frozen(array: np.ndarray) -> bool:
+    """Whether ``array`` is a view of an immutable ``bytes`` buffer (no flag can make it writable)."""
+    base = array.base
+    while isinstance(base, np.ndarray):
+        base = base.base
+    return isinstance(base, bytes)
+
+
 def _readonly(array: np.ndarray, dtype: type) -> np.ndarray:
-    """A C-contiguous read-only array that no other reference can write through."""
-    if (
-        isinstance(array, np.ndarray)
-        and array.dtype == dtype
-        and not array.flags.writeable
-        and array.flags.c_contiguous
-        and array.flags.owndata
-    ):
+    """A C-contiguous array that nothing can write: a view of a private ``bytes`` copy.
+
+    A read-only array that owns its buffer can be made writable again with
+    ``setflags(write=True)``; a view of ``bytes`` cannot (numpy refuses), so a plugin cannot
+    change the mesh the next plugin sees.
+    """
+    if isinstance(array, np.ndarray) and array.dtype == dtype and array.flags.c_contiguous and _frozen(array):
         return array
-    owned = np.array(array, dtype=dtype, order="C", copy=True)
-    owned.setflags(write=False)
-    return owned
+    data = np.ascontiguousarray(array, dtype=dtype)
+    return np.frombuffer(data.tobytes(), dtype=dtype).reshape(data.shape)
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,6 +81,10 @@ class Mesh:
         if vertices.shape != self.vertices.shape:
             raise ValueError(f"expected vertices of shape {self.vertices.shape}, got {vertices.shape}")
         return Mesh.from_arrays(vertices, self.faces, name=name or self.name)
+
+    def __reduce__(self) -> tuple:
+        """Pickle through the constructor, so an unpickled mesh (in a worker) is as unwritable."""
+        return (self.__class__, (self.vertices, self.faces, self.name, self.source))
 
     def __repr__(self) -> str:
         return f"Mesh({self.name!r}, {self.n_vertices} vertices, {self.n_faces} faces)"
