@@ -441,3 +441,78 @@ def test_6_mesh_arrays_stay_unwritable_through_every_route():
         for array in arrays:
             with pytest.raises(ValueError, match="WRITEABLE"):
                 array.setflags(write=True)
+
+
+# -- must show: no command of these tests changes a file beside its data set, output folder and caches -----
+
+
+def _snapshot(folder: Path) -> dict[str, tuple[int, int, str]]:
+    """Every entry under ``folder``: (mode, size, SHA-256 of a file's bytes or a link's target)."""
+    import hashlib
+
+    found = {}
+    for path in sorted(folder.rglob("*")):
+        stat = path.lstat()
+        body = str(os.readlink(path)).encode() if path.is_symlink() else path.read_bytes() if path.is_file() else b""
+        found[str(path.relative_to(folder))] = (stat.st_mode, stat.st_size, hashlib.sha256(body).hexdigest())
+    return found
+
+
+def test_no_command_changes_a_file_outside_its_data_set_output_folder_and_caches(tmp_path):
+    """The commands of this module, run from a sibling folder (their working directory) with a
+    hostile manifest pointing into it: the sibling, and everything else beside the data sets, the
+    output folders and the caches, is byte for byte as before."""
+    (tmp_path / "made").mkdir()
+    data = generated(tmp_path / "made")
+    sibling = tmp_path / "sibling"
+    (sibling / "linked").mkdir(parents=True)
+    for name in ("victim.off", "victim.npz", "linked/victim.npz", "notes.txt"):
+        (sibling / name).write_text(f"precious {name}\n")
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    (meshes / "evil.obj").write_bytes(EVIL_OBJ)
+    (meshes / "big.ply").write_bytes(HUGE_PLY)
+    hostile = tmp_path / "hostile"
+    import shutil
+
+    shutil.copytree(data, hostile)
+    (hostile / "shapes" / "link").symlink_to(sibling / "linked", target_is_directory=True)
+    edit_manifest(
+        hostile,
+        lambda m: m["shapes"][0].update(file="../sibling/victim.off", correspondence=str(sibling / "victim.npz")),
+    )
+    home, cache = tmp_path / "home", tmp_path / "cache"
+    home.mkdir()
+    kept = ("made", "hostile", "cache", "home", "out1", "out2", "out3", "out4", "gen")  # data, outputs, caches
+    before = {name: _snapshot(tmp_path / name) for name in ("sibling", "meshes")}
+    environment = {"HOME": str(home), "SHRECBENCH_CACHE": str(cache)}
+    commands = [
+        ["evaluate", "-d", "random", "--data", str(hostile), "-o", str(tmp_path / "out1"), "--no-progress"],
+        ["inspect", str(meshes / "evil.obj")],
+        ["inspect", str(meshes / "big.ply")],
+        ["dataset", "generate", str(meshes), str(tmp_path / "gen")],
+        ["evaluate", "-d", "random", "--data", str(meshes), "-o", str(tmp_path / "out2"), "--no-progress"],
+        ["evaluate", "-d", "random", "--data", str(data), "-o", str(tmp_path / "out3"), "--no-progress"],
+        ["evaluate", "-d", "random", "--data", str(data), "-o", str(tmp_path / "out4"), "--no-progress"],
+    ]
+
+    def cap() -> None:  # main allocates 8 GB for big.ply: fail fast instead
+        resource.setrlimit(resource.RLIMIT_AS, (4 * 2**30, 4 * 2**30))
+
+    codes = []
+    for command in commands:
+        result = subprocess.run(
+            [sys.executable, "-m", "shrecbench", *command],
+            capture_output=True,
+            text=True,
+            cwd=sibling,
+            env={**os.environ, **environment, "OPENBLAS_NUM_THREADS": "1"},
+            timeout=300,
+        )
+        codes.append((command[0], result.returncode, result.stderr[-300:]))
+    assert {name: _snapshot(tmp_path / name) for name in ("sibling", "meshes")} == before  # main: victim.* rewritten
+    assert all(code in (0, 2) for _, code, _ in codes), codes  # main: -11 (SIGSEGV) for the OBJ
+    assert (tmp_path / "out4" / "results.csv").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        {*kept, "sibling", "meshes"} & {p.name for p in tmp_path.iterdir()}
+    ), "a command wrote beside its folders"
