@@ -4,7 +4,8 @@ pymeshlab is native code: a crafted file can make it segfault or allocate withou
 the main process ends the command. Here the reader runs in ``python -I`` (no current folder, no
 ``PYTHONPATH``: it imports only numpy and pymeshlab) on a private copy of the bytes and hands back
 the arrays in an ``.npz``; a crash is a :class:`MeshError` naming the file and the signal. The cost is
-one interpreter start (about half a second), paid only for these formats, never for OFF.
+one interpreter start with the pymeshlab import, paid only for these formats, never for OFF
+(a 642-vertex PLY: 0.024 s in process, 0.57 s isolated, measured on a busy 2-core machine).
 """
 
 from __future__ import annotations
