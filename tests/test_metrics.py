@@ -262,3 +262,75 @@ def test_normalized_l2_is_zero_for_two_zero_vectors_and_symmetric():
     g = np.array([[0.0, 0.0], [1.0, 2.0], [-3.0, 1.0]])
     np.testing.assert_allclose(kernels.normalized_l2(f, g), [0.0, 0.0, 1.0])
     np.testing.assert_allclose(kernels.normalized_l2(f, g), kernels.normalized_l2(g, f))
+
+
+# -- the bounded ball test (kernels.within_radius) against one plain full-mesh exact run ------------
+
+def _plain_ball_test(mesh: Mesh, sources: np.ndarray, queries: np.ndarray, radius: float) -> np.ndarray:
+    """The reference: one multi-source exact run on the whole mesh, truncated at ``radius``."""
+    from shrecbench.core.geometry.geodesic import exact_geodesic_distance
+
+    field = exact_geodesic_distance(mesh.vertices, mesh.faces, sources, radius)
+    return kernels.repeatable(field, queries, radius)
+
+
+def _bounded_ball_test(mesh: Mesh, sources: np.ndarray, queries: np.ndarray, radius: float) -> tuple[np.ndarray, list[int]]:
+    """:func:`kernels.within_radius` on ``mesh``, and the source count of each exact run it made."""
+    from shrecbench.core import Adjacency
+    from shrecbench.plugins.metrics.keys import LocalExact
+
+    ctx = ShapeContext(mesh)
+    local = ctx.get(LocalExact())
+    runs: list[int] = []
+
+    def recorded(src: np.ndarray, max_distance: float | None) -> np.ndarray:
+        runs.append(int(np.asarray(src).size))
+        return local(src, max_distance)
+
+    hit = kernels.within_radius(mesh.vertices, ctx.get(Adjacency(weighted=True)), sources, queries, radius, recorded)
+    return hit, runs
+
+
+@pytest.mark.parametrize("radius", [0.12, 0.25])
+def test_bounded_ball_test_equals_the_full_mesh_exact_run_on_a_lumpy_sphere(radius):
+    from shrecbench.testing.shapes import lumpy_sphere
+
+    mesh = lumpy_sphere(5)  # 10,242 vertices, jittered: the edge graph is a loose upper bound
+    rng = np.random.default_rng(3)
+    sources = rng.choice(mesh.n_vertices, 150, replace=False)
+    queries = rng.choice(mesh.n_vertices, 400, replace=False)
+    queries[::7] = -1  # no counterpart
+    expected = _plain_ball_test(mesh, sources, queries, radius)
+    hit, runs = _bounded_ball_test(mesh, sources, queries, radius)
+    np.testing.assert_array_equal(hit, expected)
+    assert 0 < expected.sum() < (queries >= 0).sum()  # both answers occur
+    assert len(runs) == 1 and 0 < runs[0] < sources.size  # an exact run was needed, from fewer sources
+
+
+def test_bounded_ball_test_equals_the_full_mesh_exact_run_on_tosca():
+    from shrecbench.core import read_mesh
+    from shrecbench.testing import tosca_dir
+
+    root = tosca_dir()
+    if root is None:
+        pytest.skip("the TOSCA data are not here")
+    mesh = read_mesh(root / "cat0.off")
+    radius = 5 * ShapeContext(mesh).length_unit  # the paper's R = 5
+    rng = np.random.default_rng(0)
+    sources = rng.choice(mesh.n_vertices, 300, replace=False)
+    near = np.unique(mesh.faces[np.isin(mesh.faces, sources).any(axis=1)])  # sources' 1-ring: sure hits
+    queries = np.concatenate([rng.choice(mesh.n_vertices, 300, replace=False), rng.choice(near, 100)])
+    expected = _plain_ball_test(mesh, sources, queries, radius)
+    hit, runs = _bounded_ball_test(mesh, sources, queries, radius)
+    np.testing.assert_array_equal(hit, expected)
+    assert 0 < expected.sum() < queries.size and runs and runs[0] < sources.size
+
+
+def test_within_radius_without_sources_or_counterparts_is_all_false(plane):
+    from shrecbench.core import Adjacency
+
+    ctx = ShapeContext(plane)
+    graph = ctx.get(Adjacency(weighted=True))
+    never = lambda src, r: pytest.fail("no exact run is needed")  # noqa: E731
+    assert not kernels.within_radius(plane.vertices, graph, np.zeros(0, int), np.array([3, 5]), 2.0, never).any()
+    assert not kernels.within_radius(plane.vertices, graph, np.array([3]), np.array([-1, -1]), 2.0, never).any()

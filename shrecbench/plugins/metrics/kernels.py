@@ -41,17 +41,63 @@ def repeatable(distance_to_features: np.ndarray, queries: np.ndarray, radius: fl
     return hit
 
 
+def within_radius(
+    positions: np.ndarray,
+    graph: sp.csr_matrix,
+    sources: np.ndarray,
+    queries: np.ndarray,
+    radius: float,
+    exact_distance: ExactDistance,
+    rtol: float = 1e-9,
+) -> np.ndarray:
+    """For each query vertex (``-1`` = no counterpart), whether a source lies within exact geodesic ``radius``.
+
+    The same answer as ``repeatable(exact_distance(sources, radius), queries, radius)`` without a
+    run from every source: the straight-line distance is a lower bound of the geodesic one (no
+    source within ``radius * (1 + rtol)`` in space: ``False``), the shortest path on the edge
+    ``graph`` (edge lengths) an upper bound (within ``radius * (1 - rtol)``: ``True``); only the
+    queries left undecided are settled by one exact run, truncated at ``radius``, from the
+    sources within ``radius * (1 + rtol)`` of them in space (every source that can be within
+    ``radius`` of them). ``rtol`` keeps round-off of the exact solver off the bounds.
+    """
+    positions = np.asarray(positions, dtype=np.float64)
+    sources = np.unique(np.asarray(sources, dtype=np.int64))
+    queries = np.asarray(queries, dtype=np.int64)
+    hit = np.zeros(queries.shape, dtype=bool)
+    valid = np.flatnonzero(queries >= 0)
+    if sources.size == 0 or valid.size == 0:
+        return hit
+    q = queries[valid]
+    tree = cKDTree(positions[sources])
+    reach = float(radius) * (1.0 + rtol)
+    maybe = tree.query_ball_point(positions[q], reach, return_length=True) > 0
+    upper = dijkstra(graph, directed=False, indices=sources, min_only=True, limit=float(radius))
+    sure = maybe & (upper[q] <= float(radius) * (1.0 - rtol))
+    undecided = maybe & ~sure
+    hit[valid[sure]] = True
+    if undecided.any():
+        near = tree.query_ball_point(positions[q[undecided]], reach)
+        needed = sources[np.unique(np.concatenate([np.asarray(n, dtype=np.int64) for n in near]))]
+        distance = np.asarray(exact_distance(needed, float(radius)), dtype=np.float64)
+        hit[valid[undecided]] = distance[q[undecided]] <= radius
+    return hit
+
+
 def repeatability_fraction(distance_to_features: np.ndarray, queries: np.ndarray, radius: float) -> tuple[float, int]:
     """Share of the queries with a counterpart that are repeatable, and how many had one.
 
     ``nan`` when no query has a counterpart (0/0: nothing to measure in this direction).
     """
-    queries = np.asarray(queries, dtype=np.int64)
-    valid = queries >= 0
+    return hit_fraction(repeatable(distance_to_features, queries, radius), queries)
+
+
+def hit_fraction(hit: np.ndarray, queries: np.ndarray) -> tuple[float, int]:
+    """Share of the queries with a counterpart (``queries >= 0``) that ``hit``, and how many had one; ``nan`` for 0/0."""
+    valid = np.asarray(queries, dtype=np.int64) >= 0
     count = int(valid.sum())
     if count == 0:
         return float("nan"), 0
-    return float(repeatable(distance_to_features, queries[valid], radius).mean()), count
+    return float(np.asarray(hit, dtype=bool)[valid].mean()), count
 
 
 def combine_directions(shape_to_null: float, null_to_shape: float) -> float:

@@ -13,7 +13,7 @@ from typing import ClassVar
 import numpy as np
 import scipy.sparse as sp
 
-from shrecbench.core import ArrayKey, Key, ShapeContext
+from shrecbench.core import Adjacency, ArrayKey, Key, ShapeContext
 from shrecbench.core.geometry import basic
 from shrecbench.core.geometry.geodesic import exact_geodesic_distance
 
@@ -39,6 +39,19 @@ class NearestFeature(ArrayKey):
         )
         return np.where(index >= 0, sources[np.maximum(index, 0)], -1)
 
+
+@dataclass(frozen=True)
+class LocalExact(Key):
+    """The shape's truncated exact-geodesic solver on the faces a run can reach (:class:`~.matching_kernels.LocalExactDistance`)."""
+
+    def compute(self, ctx: ShapeContext) -> mk.LocalExactDistance:
+        return mk.LocalExactDistance(ctx.mesh.vertices, ctx.mesh.faces, exact_geodesic_distance)
+
+
+def within_radius(ctx: ShapeContext, sources: np.ndarray, queries: np.ndarray, radius: float) -> np.ndarray:
+    """:func:`~.kernels.within_radius` on a shape: whether each query has a source within exact geodesic ``radius``."""
+    return kernels.within_radius(ctx.mesh.vertices, ctx.get(Adjacency(weighted=True)), sources, queries, radius,
+                                 ctx.get(LocalExact()))
 
 
 @dataclass(frozen=True)

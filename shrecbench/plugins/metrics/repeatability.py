@@ -7,7 +7,7 @@ import numpy as np
 from shrecbench.core import MethodOutput, ShapeContext, ShapePair
 
 from . import kernels
-from .keys import GeodesicDiameter
+from .keys import GeodesicDiameter, within_radius
 
 BALLS = ("null", "shape")
 RADIUS_UNITS = ("tosca", "absolute")
@@ -57,22 +57,21 @@ class Repeatability:
         radius = self.radius_on(pair.null)
         px, py = _points(null_output), _points(shape_output)
         to_null, from_null = pair.correspondence.to_null, pair.correspondence.from_null
-        n_x, n_y = pair.null.mesh.n_vertices, pair.shape.mesh.n_vertices
+        n_x = pair.null.mesh.n_vertices
 
         field_x = pair.null.geodesic_distance(px, max_distance=radius) if px.size else np.full(n_x, np.inf)
         shape_to_null, valid_y = kernels.repeatability_fraction(field_x, kernels.map_points(py, to_null), radius)
 
-        x_has_counterpart = kernels.map_points(px, from_null) >= 0
         if self.ball == "null":
             mapped = kernels.map_points(py, to_null)
             mapped = np.unique(mapped[mapped >= 0])
-            field = pair.null.geodesic_distance(mapped, radius, memo=False) if mapped.size else np.full(n_x, np.inf)
-            queries = np.where(x_has_counterpart, px, -1)
-            null_to_shape, valid_x = kernels.repeatability_fraction(field, queries, radius)
+            queries = np.where(kernels.map_points(px, from_null) >= 0, px, -1)
+            hit = within_radius(pair.null, mapped, queries, radius)
         else:
             radius_y = radius * pair.scale
-            field = pair.shape.geodesic_distance(py, radius_y) if py.size else np.full(n_y, np.inf)
-            null_to_shape, valid_x = kernels.repeatability_fraction(field, kernels.map_points(px, from_null), radius_y)
+            queries = kernels.map_points(px, from_null)
+            hit = within_radius(pair.shape, py, queries, radius_y)
+        null_to_shape, valid_x = kernels.hit_fraction(hit, queries)
 
         return {
             "repeatability": kernels.combine_directions(shape_to_null, null_to_shape),
