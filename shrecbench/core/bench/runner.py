@@ -24,6 +24,7 @@ import pandas as pd
 
 from shrecbench.core.bench.dataset import MANIFEST, STRENGTHS, Dataset
 from shrecbench.core.errors import DatasetError, ParameterError, PluginError, ShrecbenchError
+from shrecbench.core.bench.schedule import longest_first
 from shrecbench.core.bench.executors import (
     DEFAULT_UNIT_TIMEOUT,
     ExecutorBroken,
@@ -213,6 +214,7 @@ def plan(
             if entry.null not in todo_nulls:
                 todo_nulls.append(entry.null)
     result.null_jobs = [NullJob(config, null, config.methods) for null in todo_nulls]
+    longest_first(result)  # the order changes no result, only when the workers finish
     return result
 
 

@@ -1,0 +1,73 @@
+"""The order in which a run hands its jobs to the workers: longest first.
+
+The executor runs jobs in the order they are submitted, each null shape's jobs first and its
+transformed shapes' jobs as soon as it is done (:func:`shrecbench.core.bench.runner.execute`).
+If the largest shapes come last, one worker is still busy with them while the other has nothing
+left to do. :func:`longest_first` therefore orders the null jobs by the estimated work of the
+null and its transformed shapes, and the shape jobs by their own estimated work, largest first
+(the greedy "longest processing time first" rule, Graham 1969), so that the last jobs handed out
+are the short ones and the workers finish close together. The order changes no result.
+
+The estimate (:func:`job_cost`) is a job's vertex count times the summed weight of its settings
+(:data:`SETTING_WEIGHTS`): the paper's settings' mean unit seconds per transformed shape in the
+idle full TOSCA reproduction of ``docs/performance.md``; settings without a weight count as
+:data:`DEFAULT_WEIGHT`. It is proportional to seconds (the unit does not matter). Only the order
+matters, so stale weights make the order worse, never a number wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+SETTING_WEIGHTS: Mapping[str, float] = {
+    # unit seconds summed over the 135 TOSCA shapes (bench_reproduce at 48b1113, idle) / 135;
+    # HK1 with the exact MeshLP geodesics
+    "HK1": 18.7,
+    "SP1": 3.39,
+    "DHK2": 1.86,
+    "DHK1": 1.66,
+    "H3": 0.789,
+    "H1": 0.756,
+    "SP2": 0.635,
+    "H2": 0.616,
+    "SP3": 0.606,
+    "DHK3": 0.224,
+    "HK2": 0.14,
+    "SI": 0.124,
+    "SHK1": 0.0022,
+    "SHK2": 0.0022,
+}
+"""Relative cost of each setting (by method name) on a mean-sized shape, for ordering only."""
+
+DEFAULT_WEIGHT = 0.75
+"""The weight of a setting not in :data:`SETTING_WEIGHTS` (about a Harris setting's)."""
+
+
+def setting_weight(name: str) -> float:
+    """The weight of the setting whose method is ``name``."""
+    return SETTING_WEIGHTS.get(name, DEFAULT_WEIGHT)
+
+
+def job_cost(n_vertices: int, methods: Sequence[Any]) -> float:
+    """The estimated work (proportional to seconds) of ``methods`` (``MethodSpec``\\ s) on a
+    mesh of ``n_vertices``."""
+    return max(int(n_vertices), 1) * sum(setting_weight(spec.name) for spec in methods)
+
+
+def longest_first(plan: Any) -> None:
+    """Reorder ``plan.null_jobs`` and ``plan.shape_jobs`` (a :class:`~shrecbench.core.bench.runner.Plan`)
+    in place, largest estimated work first; ties keep their planned order (a stable sort)."""
+    sizes = {s.id: s.n_vertices for s in plan.dataset.shapes}
+    null_of = {s.id: s.null for s in plan.dataset.shapes}
+    shape_cost = {job.shape: job_cost(sizes.get(job.shape, 0), job.methods) for job in plan.shape_jobs}
+    null_total: dict[str, float] = {}
+    for job in plan.null_jobs:
+        entry = plan.dataset.nulls.get(job.null)
+        null_total[job.null] = job_cost(entry.n_vertices if entry is not None else 0, job.methods)
+    for shape, cost in shape_cost.items():
+        null = null_of.get(shape)
+        if null in null_total:
+            null_total[null] += cost
+    plan.null_jobs.sort(key=lambda job: -null_total.get(job.null, 0.0))
+    plan.shape_jobs.sort(key=lambda job: -shape_cost[job.shape])
