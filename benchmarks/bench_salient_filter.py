@@ -130,9 +130,9 @@ def _within_one_edge(points: np.ndarray, others: np.ndarray, ring: sp.csr_matrix
     alone = np.setdiff1d(points, others)
     if alone.size == 0:
         return 0
-    mask = np.zeros(ring.shape[0], dtype=bool)
-    mask[others] = True
-    return int(sum(mask[ring.indices[ring.indptr[v] : ring.indptr[v + 1]]].any() for v in alone))
+    mask = np.zeros(ring.shape[0])
+    mask[others] = 1.0
+    return int(np.count_nonzero(ring[alone] @ mask))
 
 
 def points(shape: str) -> None:
