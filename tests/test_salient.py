@@ -57,19 +57,7 @@ def test_gaussian_filter_matches_brute_force(backend, coarse_grid, monkeypatch):
     for index, sigma in enumerate(sigmas):
         w = np.exp(-d2 / (2 * sigma**2)) * (d2 <= (2.5 * sigma) ** 2)
         expected = (w @ points) / w.sum(axis=1, keepdims=True)
-        np.testing.assert_allclose(got[index], expected, rtol=0, atol=1e-6 * sigma)
-
-
-def test_compiled_gaussian_filter_equals_the_scipy_fallback():
-    """Both take float32 exponentials: the filtered positions agree to 1e-6 sigma (round-off)."""
-    pytest.importorskip("numba")
-    rng = np.random.default_rng(1)
-    points = rng.normal(size=(600, 3))
-    sigmas = [0.05, 0.2, 0.5]
-    compiled = kernels.gaussian_filter_positions(points, sigmas, backend="numba")
-    fallback = kernels.gaussian_filter_positions(points, sigmas, budget=700, backend="scipy")
-    for index, sigma in enumerate(sigmas):
-        np.testing.assert_allclose(compiled[index], fallback[index], rtol=0, atol=1e-6 * sigma)
+        np.testing.assert_allclose(got[index], expected, rtol=0, atol=(1e-12 if backend == "numba" else 1e-6) * sigma)
 
 
 def test_ball_kernel_backends_are_checked():

@@ -17,7 +17,7 @@ from .detector import PARAMS, PRESETS, SalientPointDetector
 __all__ = ["SalientPointDetector"]
 
 
-VERSION = "2"  # 2: float32 exponentials in the compiled Gaussian filters
+VERSION = "1"
 """The algorithm's version: bump it when the detected points change (stored results are then recomputed)."""
 
 COUNTS = {"SP1": 88, "SP2": 205, "SP3": 409}

@@ -9,8 +9,6 @@ vertex's later neighbours (:func:`_later_neighbours`) lie in a few contiguous ru
 
 from __future__ import annotations
 
-import math
-
 import numba
 import numpy as np
 
@@ -89,15 +87,10 @@ def gaussian_sums(
 ) -> np.ndarray:
     """``(n, S, 4)``: for each point (grid order) and radius ``radii[r]`` (ascending), the sums of
     ``w [x, y, z, 1]`` over the points within the radius, ``w = exp(scales[r] |x' - x|^2)``
-    (itself included, with weight 1). Each pair's weight is computed once and added to both ends.
-
-    The exponentials are float32 (``expf``, relative error about 1e-7, as in the scipy path; the
-    sums stay float64), 1.04-1.34x faster than float64 on michael1 (``docs/performance.md``,
-    ``benchmarks/bench_salient_filter.py``)."""
+    (itself included, with weight 1). Each pair's weight is computed once and added to both ends."""
     n, size = points.shape[0], radii.size
     squared = radii * radii
     out = np.zeros((n, size, 4))
-    scales32 = scales.astype(np.float32)
     found, found_d2, found_inner = _buffers(n)
     for p in range(n):
         x, y, z = points[p, 0], points[p, 1], points[p, 2]
@@ -108,10 +101,10 @@ def gaussian_sums(
             out[p, r, 3] += 1.0
         count = _later_neighbours(p, points, cells, dims, start, reach, squared, found, found_d2, found_inner)
         for t in range(count):
-            q, d2 = found[t], np.float32(found_d2[t])
+            q, d2 = found[t], found_d2[t]
             qx, qy, qz = points[q, 0], points[q, 1], points[q, 2]
             for r in range(found_inner[t], size):
-                w = np.float64(math.exp(d2 * scales32[r]))
+                w = np.exp(d2 * scales[r])
                 out[p, r, 0] += w * qx
                 out[p, r, 1] += w * qy
                 out[p, r, 2] += w * qz
