@@ -51,7 +51,10 @@ def split_settings(values: Iterable[str]) -> list[str]:
 
 def sigterm_as_interrupt() -> Any:
     """Handle SIGTERM like Ctrl-C (a ``KeyboardInterrupt`` in the main thread); returns the old handler."""
+    from shrecbench.core.bench.interrupts import request
+
     def handler(signum: int, frame: Any) -> None:
+        request()
         raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
 
     return signal.signal(signal.SIGTERM, handler)

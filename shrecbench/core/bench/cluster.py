@@ -91,9 +91,16 @@ def run_on_worker(fn: Callable[..., Any], args: tuple, kwargs: dict) -> Any:
     """Run one job on a Dask worker, announcing its start and each unit it starts."""
     from shrecbench.core.bench import jobs
 
+    from shrecbench.core.bench.executors import as_exception
+
     jobs.set_announcer(_announce_on_worker)  # one per process; it finds the calling task itself
     _announce_on_worker(None)
-    return fn(*args, **kwargs)
+    try:
+        return fn(*args, **kwargs)
+    except Exception:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a SystemExit would end the worker's task thread, never the task
+        raise as_exception(exc) from None
 
 
 def dask_setup(worker: Any) -> None:

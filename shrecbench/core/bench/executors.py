@@ -16,6 +16,8 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future
 from typing import Any
 
+from shrecbench.core.bench.interrupts import is_own
+
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                     "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 
@@ -53,10 +55,20 @@ class InlineExecutor(Executor):
         try:
             future.set_result(fn(*args, **kwargs))
         except BaseException as exc:  # delivered through the future, as a pool would
-            if isinstance(exc, KeyboardInterrupt):
+            if is_own(exc):
                 raise
-            future.set_exception(exc)
+            future.set_exception(as_exception(exc))
         return future
+
+
+def as_exception(exc: BaseException) -> BaseException:
+    """``exc`` as an ``Exception`` a future may carry: a job's ``SystemExit`` or ``KeyboardInterrupt``
+    (raised by plugin code outside any unit) becomes a ``RuntimeError`` naming it, so it fails the
+    job instead of ending the run that reads the future."""
+    if isinstance(exc, Exception):
+        return exc
+    detail = f"sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else type(exc).__name__
+    return RuntimeError(f"the job raised {type(exc).__name__} ({detail})")
 
 
 def _init_worker(threads: int) -> None:
@@ -107,6 +119,19 @@ def describe_exit(code: int | None) -> str:
     return f"the worker process exited with status {code}"
 
 
+def worker_command(code: str) -> list[str]:
+    """``python -P -c code``: an import path that does not start with the current folder.
+
+    ``-c`` alone puts the current folder first on ``sys.path``: run from a folder holding a
+    ``shrecbench/`` directory (a clone's parent), the worker would import that instead. ``-P``
+    (Python >= 3.11, the project's floor) leaves it out and keeps ``PYTHONPATH`` and the
+    interpreter's own paths (a venv's site-packages).
+    """
+    import sys
+
+    return [sys.executable, "-P", "-c", code]
+
+
 class _Worker:
     """One worker process and the pipes to it."""
 
@@ -122,8 +147,8 @@ class _Worker:
         env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p)
         code = (f"from shrecbench.core.bench.executors import worker_main; "
                 f"worker_main({to_child_r}, {from_child_w}, {os.getpid()}, {threads})")
-        self.process = subprocess.Popen([sys.executable, "-c", code], pass_fds=(to_child_r, from_child_w),
-                                        env=env, stdin=subprocess.DEVNULL)
+        self.process = subprocess.Popen(worker_command(code), pass_fds=(to_child_r, from_child_w),
+                                        env=env, stdin=subprocess.DEVNULL, start_new_session=True)
         os.close(to_child_r)
         os.close(from_child_w)
         self.send = Connection(to_child_w, readable=False)
@@ -133,10 +158,15 @@ class _Worker:
         self.started = 0.0
 
     def kill(self) -> None:
+        """End the worker and every process it started (its process group: a plugin's children too)."""
+        import signal
+
         with contextlib.suppress(OSError):
             self.process.kill()
         with contextlib.suppress(Exception):
             self.process.wait(timeout=10)
+        with contextlib.suppress(OSError):  # the group outlives its leader while a member lives
+            os.killpg(self.process.pid, signal.SIGKILL)
         for conn in (self.send, self.recv):
             with contextlib.suppress(OSError):
                 conn.close()
@@ -328,7 +358,7 @@ def worker_main(read_fd: int, write_fd: int, parent: int, threads: int) -> None:
         try:
             answer = ("ok", fn(*args, **kwargs))
         except BaseException as exc:  # noqa: BLE001 - delivered to the parent
-            answer = ("error", exc)
+            answer = ("error", as_exception(exc))
         try:
             outbox.send(answer)
         except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable exception

@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from shrecbench.core.bench.interrupts import is_own
 from shrecbench.core.errors import DatasetError, ParameterError
 from shrecbench.core.geometry.mesh import Mesh
 from shrecbench.core.plugin.protocols import MethodOutput
@@ -291,7 +292,9 @@ def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
             continue
         try:
             module = importlib.import_module(name)
-        except Exception as exc:  # noqa: BLE001 - any import error is the user's module's
+        except BaseException as exc:  # noqa: BLE001 - any import error (a sys.exit too) is the user's module's
+            if is_own(exc):
+                raise
             text = str(exc).strip().splitlines()
             raise PluginError(f"--plugin {name}: cannot import it ({type(exc).__name__}: {text[0] if text else ''})") from None
         if not registry.add_plugin(module, name):
@@ -300,6 +303,10 @@ def build_registry(plugins: tuple[str, ...] = ()) -> "Registry":
 
 
 def _error_text(exc: BaseException) -> str:
+    if isinstance(exc, SystemExit):
+        return f"SystemExit: the plugin called sys.exit({exc.code!r})"
+    if isinstance(exc, KeyboardInterrupt):
+        return "KeyboardInterrupt: raised by the plugin (not the run's Ctrl-C)"
     text = str(exc).strip().splitlines()
     return f"{type(exc).__name__}: {text[0] if text else ''}".rstrip(": ")
 
@@ -319,7 +326,9 @@ class _Outputs:
         if spec not in self._done:
             try:
                 self._done[spec] = self._compute(spec)
-            except Exception as exc:
+            except BaseException as exc:  # noqa: BLE001 - SystemExit, KeyboardInterrupt: the unit's failure
+                if is_own(exc):
+                    raise
                 self._done[spec] = exc
         value = self._done[spec]
         if isinstance(value, BaseException):
@@ -337,7 +346,9 @@ class _Outputs:
             return MethodOutput(descriptors=values, dense=True)
         try:
             points = self.get(spec.detector).points
-        except Exception as exc:
+        except BaseException as exc:  # noqa: BLE001 - get re-raises only a plugin's failure
+            if is_own(exc):
+                raise
             raise RuntimeError(f"its detector {spec.detector.label!r} failed: {_error_text(exc)}") from exc
         values = check_descriptors(plugin.describe(self.mesh, self.ctx, points), points.size, label)
         return MethodOutput(points=points, descriptors=values)
@@ -385,7 +396,9 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
             else:
                 try:
                     output, error = outputs.get(spec), ""
-                except Exception as exc:
+                except BaseException as exc:  # noqa: BLE001 - whatever a plugin raises fails the method
+                    if is_own(exc):
+                        raise
                     output, error = None, _error_text(exc)
                 store.write_null(job.null, spec.label, key, output, error)
                 done["computed"].append(spec.label)
@@ -398,7 +411,9 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
                 if applies(metric, spec.kind) and prepare is not None:
                     try:
                         prepare(ctx, output)
-                    except Exception as exc:  # the pairs will meet (and report) the same error
+                    except BaseException as exc:  # noqa: BLE001 - the pairs will meet (and report) the same error
+                        if is_own(exc):
+                            raise
                         log.warning("preparing %s on %s failed: %s", spec.label, job.null, _error_text(exc))
         return done
 
@@ -433,7 +448,9 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
             ctx = ShapeContext(mesh, config.cache if config.cache_shapes else None, length_unit=null_ctx.length_unit)
             pair = ShapePair(null_ctx, ctx, corr, entry.klass, entry.strength, **pair_facts(entry, registry))
             outputs = _Outputs(mesh, ctx, registry)
-        except Exception as exc:
+        except BaseException as exc:  # noqa: BLE001 - a metric's prepare code may raise anything
+            if is_own(exc):
+                raise
             load_error = f"could not load the shape: {_error_text(exc)}"
         for spec, key in zip(job.methods, job.keys):
             announce(entry.id, spec.label)
@@ -457,7 +474,9 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
                     values = metric.compute(pair, null_output, shape_output)
                     record["metrics"][m.name] = {"params": mid["params"], "version": mid["version"],
                                                  "values": {k: float(v) for k, v in values.items()}}
-            except Exception as exc:
+            except BaseException as exc:  # noqa: BLE001 - SystemExit, KeyboardInterrupt: this unit's failure row
+                if is_own(exc):
+                    raise
                 record["status"], record["error"] = "failed", _error_text(exc)
                 record["metrics"] = {m.name: {"params": mid["params"], "version": mid["version"],
                                               "values": {m.name: float("nan")}} for m, _, mid in applicable}

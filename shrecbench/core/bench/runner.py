@@ -28,6 +28,7 @@ from shrecbench.core.bench.executors import (
     DEFAULT_UNIT_TIMEOUT,
     ExecutorBroken,
     InlineExecutor,
+    as_exception,
     IsolatedExecutor,
     WorkerDied,
     threads_per_worker,
@@ -46,6 +47,7 @@ from shrecbench.core.bench.jobs import (
     generation_facts,
     unit_key,
 )
+from shrecbench.core.bench.interrupts import is_own, watching
 from shrecbench.core.bench.progress import Progress
 from shrecbench.core.plugin.registry import Registry
 from shrecbench.core.bench.store import FORMAT, ResultsStore, records_to_frame
@@ -249,7 +251,9 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True, progress_int
                             if again is not None:
                                 pending[executor.submit(run_null_job, again)] = again
                                 continue
-                        except Exception as exc:  # its shapes will report the missing null outputs
+                        except BaseException as exc:  # noqa: BLE001 - its shapes will report the missing null outputs
+                            if is_own(exc):
+                                raise
                             log.error("null shape %s: %s: %s", job.null, type(exc).__name__, exc)
                         for shape_job in by_null.get(job.null, []):
                             pending[executor.submit(run_shape_job, shape_job)] = shape_job
@@ -264,8 +268,10 @@ def execute(plan_: Plan, executor: Executor, progress: bool = True, progress_int
                             records = before + records
                             if rest is not None:
                                 pending[executor.submit(run_shape_job, rest)] = rest
-                        except Exception as exc:
-                            records = _record_job_failure(job, plan_, exc)
+                        except BaseException as exc:  # noqa: BLE001 - a job's SystemExit is its failure
+                            if is_own(exc):
+                                raise
+                            records = _record_job_failure(job, plan_, as_exception(exc))
                         shown.update(len(records), sum(r["status"] != "ok" for r in records))
         except ExecutorBroken as exc:
             raise ShrecbenchError(f"{exc}; finished results are stored: run again with --resume") from None
@@ -505,6 +511,7 @@ def evaluate(
         if the_plan.shape_jobs:
             try:
                 with contextlib.ExitStack() as stack:
+                    stack.enter_context(watching())
                     if scheduler is not None:
                         runner = stack.enter_context(_cluster_executor(scheduler, unit_timeout, config))
                     elif workers:

@@ -1,0 +1,209 @@
+"""Reliability II (issue 21, findings 3 and 7-10): no plugin ends the run, workers' import path, no
+silent failure in reproduce and the tables, and the smaller items.
+
+Each test is named after the finding it covers. Misbehaving plugins (``sys.exit``, a
+``KeyboardInterrupt``, a child process left running) live in a test module registered with
+``--plugin``, as a third-party plugin would be.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from shrecbench.testing.processes import alive
+
+PLUGIN = textwrap.dedent('''
+    """Plugins that try to end the run: sys.exit, KeyboardInterrupt, a child process left running."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    import numpy as np
+
+    from shrecbench.core import Param, hookimpl
+
+
+    class Exits:
+        def __init__(self, on, code):
+            self.on, self.code = on, code
+
+        def detect(self, mesh, ctx):
+            if self.on in mesh.name:
+                sys.exit(self.code)
+            return np.arange(0, mesh.n_vertices, 7)
+
+
+    class Interrupts:
+        def __init__(self, on):
+            self.on = on
+
+        def detect(self, mesh, ctx):
+            if self.on in mesh.name:
+                raise KeyboardInterrupt
+            return np.arange(0, mesh.n_vertices, 7)
+
+
+    class Spawns:
+        def __init__(self, pid_file):
+            self.pid_file = pid_file
+
+        def detect(self, mesh, ctx):
+            child = subprocess.Popen(["sleep", "600"])
+            with open(self.pid_file, "a") as f:
+                f.write(f"{child.pid}\\n")
+            return np.arange(0, mesh.n_vertices, 7)
+
+
+    class Sleeps:
+        def detect(self, mesh, ctx):
+            time.sleep(600)
+            return np.arange(0, mesh.n_vertices, 7)
+
+
+    @hookimpl
+    def shrecbench_register_detectors(register):
+        register("exits", Exits, version="1", summary="sys.exit(CODE) on meshes whose name holds ON",
+                 params=[Param("on", str, "noise", ""), Param("code", int, 0, "")])
+        register("interrupts", Interrupts, version="1", summary="raises KeyboardInterrupt on meshes named ON",
+                 params=[Param("on", str, "noise", "")])
+        register("spawns", Spawns, version="1", summary="starts `sleep 600` and leaves it",
+                 params=[Param("pid_file", str, "", "")])
+        register("sleeps", Sleeps, version="1", summary="sleeps 10 minutes")
+''')
+
+
+@pytest.fixture()
+def rogue(tmp_path, monkeypatch):
+    """The module ``sbrogueplug``, importable here and (through the environment) in subprocesses."""
+    folder = tmp_path / "plug"
+    folder.mkdir()
+    (folder / "sbrogueplug.py").write_text(PLUGIN)
+    monkeypatch.syspath_prepend(str(folder))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(folder), *sys.path]))
+    sys.modules.pop("sbrogueplug", None)
+    yield folder
+    sys.modules.pop("sbrogueplug", None)
+
+
+def cli(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
+    """``shrecbench ARGS`` as the console script runs it (no current folder on the parent's import path)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    code = "import sys; sys.path.pop(0); from shrecbench.cli import main; sys.argv[0] = 'shrecbench'; main()"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
+                          timeout=timeout, cwd=cwd)
+
+
+def table(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "results.csv").drop_duplicates(["shape", "setting"]).set_index(["shape", "setting"])
+
+
+# -- 3: one plugin cannot end the run ----------------------------------------------------------------
+
+@pytest.mark.parametrize("setting, word", [("exits:code=0", "SystemExit"), ("exits:code=1", "SystemExit"),
+                                           ("interrupts", "KeyboardInterrupt")])
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_3_sys_exit_and_keyboard_interrupt_in_a_plugin_are_its_units_failure_rows(tmp_path, rogue, setting, word,
+                                                                                    jobs, sphere_dataset):
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
+    out = tmp_path / "out"
+    done = cli("evaluate", "-d", setting, "-d", "random:count=10", "--data", str(data), "-o", str(out),
+               "--plugin", "sbrogueplug", "--no-progress", "--jobs", jobs)
+    assert done.returncode == 1, (done.returncode, done.stdout, done.stderr)  # 1 failed unit, not 0/130
+    assert "1 of 4 units failed" in done.stderr, done.stderr
+    rows = table(out)
+    assert len(rows) == 4
+    assert rows.loc[("ball.noise.1", setting), "status"] == "failed"
+    assert word in rows.loc[("ball.noise.1", setting), "error"]
+    others = rows.drop(index=("ball.noise.1", setting))
+    assert (others["status"] == "ok").all(), others["error"]
+
+
+def test_3_in_process_a_plugin_s_sys_exit_and_interrupt_are_failure_rows(tmp_path, rogue, sphere_dataset):
+    from shrecbench.core.bench.runner import evaluate
+
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
+    try:
+        frame = evaluate(["exits:code=3", "interrupts", "random:count=10"], data=data, out=tmp_path / "out",
+                         plugins=["sbrogueplug"], isolate=False, progress=False)
+    except BaseException as exc:  # noqa: BLE001 - on main the plugin's SystemExit ends the run
+        pytest.fail(f"the plugin ended the run: {type(exc).__name__}: {exc}")
+    rows = frame.drop_duplicates(["shape", "setting"]).set_index(["shape", "setting"])
+    assert "sys.exit(3)" in rows.loc[("ball.noise.1", "exits:code=3"), "error"]
+    assert "KeyboardInterrupt" in rows.loc[("ball.noise.1", "interrupts"), "error"]
+    assert list(rows["status"]).count("failed") == 2
+
+
+def test_3_the_run_s_own_ctrl_c_still_stops_an_in_process_run(tmp_path, rogue, sphere_dataset):
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    code = (f"import sys; sys.path.pop(0)\n"
+            f"from shrecbench.core.bench.runner import evaluate, Interrupted\n"
+            f"try:\n"
+            f"    evaluate(['sleeps'], data={str(data)!r}, out={str(tmp_path / 'out')!r}, plugins=['sbrogueplug'],\n"
+            f"             isolate=False, progress=False)\n"
+            f"except Interrupted:\n"
+            f"    sys.exit(42)\n")
+    process = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    lock = tmp_path / "out" / "run.json"
+    while not lock.exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    time.sleep(3)  # inside the plugin's sleep by now (the null shape's detection)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 42, err
+
+
+def test_3_processes_a_plugin_starts_end_with_its_worker(tmp_path, rogue, sphere_dataset):
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    pids = tmp_path / "pids.txt"
+    done = cli("evaluate", "-d", f"spawns:pid_file={pids}", "--data", str(data), "-o", str(tmp_path / "out"),
+               "--plugin", "sbrogueplug", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    started = {int(line) for line in pids.read_text().split()}
+    deadline = time.monotonic() + 30
+    while alive(started) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = alive(started)
+    for pid in left:  # clean up before failing
+        os.kill(pid, signal.SIGKILL)
+    assert len(started) == 2 and not left  # the null's and the shape's `sleep 600`, both ended
+
+
+@pytest.mark.dask
+def test_3_under_dask_sys_exit_is_a_failure_row_without_a_hang_and_progress_matches(tmp_path, rogue, sphere_dataset):
+    pytest.importorskip("distributed")
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1, 2))
+    out = tmp_path / "out"
+    done = cli("evaluate", "-d", "exits", "-d", "random:count=10", "--data", str(data), "-o", str(out),
+               "--plugin", "sbrogueplug", "--scheduler", "local:2", timeout=400)
+    assert done.returncode == 1, (done.stdout, done.stderr)
+    rows = table(out)
+    failed = rows[rows["status"] != "ok"]
+    assert sorted(failed.index) == [("ball.noise.1", "exits"), ("ball.noise.2", "exits")]
+    assert all("SystemExit" in e for e in failed["error"])
+    last = [line for line in done.stderr.splitlines() if line.startswith("progress:")][-1]
+    assert last.startswith("progress: 8/8 units done (2 failed)"), done.stderr
+
+
+# -- 7: workers' import path does not depend on the current folder ----------------------------------------
+
+def test_7_a_run_from_a_folder_holding_a_shrecbench_directory_computes_its_units(tmp_path, sphere_dataset):
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    here = tmp_path / "clones"
+    (here / "shrecbench").mkdir(parents=True)
+    (here / "shrecbench" / "__init__.py").write_text("raise ImportError('the decoy shrecbench was imported')\n")
+    out = tmp_path / "out"
+    done = cli("evaluate", "-d", "random:count=10", "--data", str(data), "-o", str(out), "--no-progress",
+               "--jobs", "1", cwd=here)
+    assert done.returncode == 0, done.stderr
+    assert (table(out)["status"] == "ok").all()
