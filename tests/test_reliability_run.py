@@ -58,10 +58,15 @@ PLUGIN = textwrap.dedent('''
             self.pid_file = pid_file
 
         def detect(self, mesh, ctx):
-            child = subprocess.Popen(["sleep", "600"])
+            child = subprocess.Popen(["sleep", "600"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             with open(self.pid_file, "a") as f:
                 f.write(f"{child.pid}\\n")
             return np.arange(0, mesh.n_vertices, 7)
+
+
+    class Fails:
+        def detect(self, mesh, ctx):
+            raise RuntimeError(f"the failure of {mesh.name}")
 
 
     class Sleeps:
@@ -79,6 +84,7 @@ PLUGIN = textwrap.dedent('''
         register("spawns", Spawns, version="1", summary="starts `sleep 600` and leaves it",
                  params=[Param("pid_file", str, "", "")])
         register("sleeps", Sleeps, version="1", summary="sleeps 10 minutes")
+        register("fails", Fails, version="1", summary="raises on every mesh")
 ''')
 
 
@@ -95,8 +101,9 @@ def rogue(tmp_path, monkeypatch):
     sys.modules.pop("sbrogueplug", None)
 
 
-def cli(*args: str, cwd: Path | None = None, timeout: float = 600) -> subprocess.CompletedProcess:
-    """``shrecbench ARGS`` as the console script runs it (no current folder on the parent's import path)."""
+def cli(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    """``shrecbench ARGS`` as the console script runs it (no current folder on the parent's import path),
+    from ``cwd`` (a test's own folder: not the checkout, whose ``shrecbench/`` old workers would import)."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     code = "import sys; sys.path.pop(0); from shrecbench.cli import main; sys.argv[0] = 'shrecbench'; main()"
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env,
@@ -117,7 +124,7 @@ def test_3_sys_exit_and_keyboard_interrupt_in_a_plugin_are_its_units_failure_row
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
     out = tmp_path / "out"
     done = cli("evaluate", "-d", setting, "-d", "random:count=10", "--data", str(data), "-o", str(out),
-               "--plugin", "sbrogueplug", "--no-progress", "--jobs", jobs)
+               "--plugin", "sbrogueplug", "--no-progress", "--jobs", jobs, cwd=tmp_path)
     assert done.returncode == 1, (done.returncode, done.stdout, done.stderr)  # 1 failed unit, not 0/130
     assert "1 of 4 units failed" in done.stderr, done.stderr
     rows = table(out)
@@ -152,7 +159,7 @@ def test_3_the_run_s_own_ctrl_c_still_stops_an_in_process_run(tmp_path, rogue, s
             f"             isolate=False, progress=False)\n"
             f"except Interrupted:\n"
             f"    sys.exit(42)\n")
-    process = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     deadline = time.monotonic() + 240
     lock = tmp_path / "out" / "run.json"
     while not lock.exists() and time.monotonic() < deadline and process.poll() is None:
@@ -163,11 +170,15 @@ def test_3_the_run_s_own_ctrl_c_still_stops_an_in_process_run(tmp_path, rogue, s
     assert process.returncode == 42, err
 
 
-def test_3_processes_a_plugin_starts_end_with_its_worker(tmp_path, rogue, sphere_dataset):
+@pytest.mark.parametrize("where", [[], pytest.param(["--scheduler", "local:1"], marks=pytest.mark.dask)],
+                         ids=["local", "dask"])
+def test_3_processes_a_plugin_starts_end_with_its_worker(tmp_path, rogue, sphere_dataset, where):
+    if where:
+        pytest.importorskip("distributed")
     data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
     pids = tmp_path / "pids.txt"
     done = cli("evaluate", "-d", f"spawns:pid_file={pids}", "--data", str(data), "-o", str(tmp_path / "out"),
-               "--plugin", "sbrogueplug", "--no-progress")
+               "--plugin", "sbrogueplug", "--no-progress", *where, cwd=tmp_path, timeout=300)
     assert done.returncode == 0, done.stderr
     started = {int(line) for line in pids.read_text().split()}
     deadline = time.monotonic() + 30
@@ -185,7 +196,7 @@ def test_3_under_dask_sys_exit_is_a_failure_row_without_a_hang_and_progress_matc
     data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1, 2))
     out = tmp_path / "out"
     done = cli("evaluate", "-d", "exits", "-d", "random:count=10", "--data", str(data), "-o", str(out),
-               "--plugin", "sbrogueplug", "--scheduler", "local:2", timeout=400)
+               "--plugin", "sbrogueplug", "--scheduler", "local:2", cwd=tmp_path, timeout=400)
     assert done.returncode == 1, (done.stdout, done.stderr)
     rows = table(out)
     failed = rows[rows["status"] != "ok"]
@@ -207,3 +218,130 @@ def test_7_a_run_from_a_folder_holding_a_shrecbench_directory_computes_its_units
                "--jobs", "1", cwd=here)
     assert done.returncode == 0, done.stderr
     assert (table(out)["status"] == "ok").all()
+
+
+# -- 9: tables show only the strengths that were run; a truncated table is an error ----------------------
+
+@pytest.fixture()
+def two_strengths(tmp_path, sphere_dataset):
+    """A run of two detectors on strengths 1 and 2 only (the data set has 1, 2 and 3)."""
+    from shrecbench.core.bench.runner import evaluate
+
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1, 2, 3))
+    out = tmp_path / "out"
+    evaluate(["random:count=10", "fps:count=12"], data=data, out=out, strengths=[1, 2], progress=False)
+    return out
+
+
+def test_9_tables_leave_the_strengths_not_run_blank(two_strengths):
+    import numpy as np
+    from click.testing import CliRunner
+
+    import shrecbench
+    from shrecbench.cli import main
+    from shrecbench.core.bench.report.content import load_results
+    from shrecbench.core.bench.report.tables import STRENGTH_COLUMNS, paper_table
+
+    frame = load_results(two_strengths)[0]
+    assert sorted(set(frame["strength"])) == [1, 2]
+    ran, not_run = STRENGTH_COLUMNS[:2], STRENGTH_COLUMNS[2:]
+    rows = ["Noise", "Scale", "Average"]  # the classes run (the others are blank everywhere)
+    table = paper_table(frame, "random:count=10").loc[rows]
+    assert table[ran].notna().all().all() and table[not_run].isna().all().all(), table
+    interval = shrecbench.table(two_strengths, "random:count=10").estimate.loc[rows]
+    assert interval[not_run].isna().all().all() and interval[ran].notna().all().all()
+    difference = shrecbench.compare(two_strengths, "random:count=10", "fps:count=12", n_boot=50)
+    assert difference.estimate.loc[rows, not_run].isna().all().all()
+    assert np.isfinite(difference.estimate.loc[rows, ran].to_numpy(dtype=float)).all()
+    shown = CliRunner().invoke(main, ["compare", str(two_strengths), "random:count=10", "fps:count=12",
+                                      "--n-boot", "50"])
+    assert shown.exit_code == 0, shown.output
+    noise = next(line for line in shown.output.splitlines() if line.startswith("| Noise |"))
+    cells = [c.strip() for c in noise.strip("|").split("|")][1:]
+    assert all(cells[:2]) and not any(cells[2:]), noise  # 1 and <=2 shown, <=3, <=4, <=5 blank
+    report = CliRunner().invoke(main, ["report", str(two_strengths), "--no-renderings", "--n-boot", "50"])
+    assert report.exit_code == 0, report.output
+    text = (two_strengths / "report" / "report.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| Noise |"))
+    cells = [c.strip() for c in row.strip("|").split("|")][1:]
+    assert all(cells[:2]) and not any(cells[2:5]), row
+
+
+def test_9_a_results_table_truncated_at_a_line_boundary_is_reported_as_truncated(two_strengths):
+    from click.testing import CliRunner
+
+    import shrecbench
+    from shrecbench.cli import main
+    from shrecbench.core.errors import ShrecbenchError
+
+    path = two_strengths / "results.csv"
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[: len(lines) // 2]))  # cut at a line boundary: still a parsable table
+    result = CliRunner().invoke(main, ["report", str(two_strengths), "--no-renderings", "--n-boot", "50"])
+    assert result.exit_code == 2, result.output
+    message = result.output.strip().splitlines()
+    assert len(message) == 1 and str(path) in message[0] and "truncated" in message[0], result.output
+    with pytest.raises(ShrecbenchError, match="truncated"):
+        shrecbench.table(path, "random:count=10")
+
+
+# -- 8: reproduce and evaluate say which units failed and why -----------------------------------------------
+
+def test_8_reproduce_with_failed_units_exits_1_naming_them_and_retry_failed_computes_them(tmp_path, monkeypatch):
+    import json
+
+    from click.testing import CliRunner
+
+    from shrecbench.cli import main
+    from shrecbench.core.bench.store import ResultsStore
+
+    monkeypatch.delenv("SHRECBENCH_TOSCA", raising=False)
+    out = tmp_path / "out"
+    args = ["reproduce", "--settings", "H1", "--nulls", "cow", "-o", str(out), "--no-renderings", "--no-progress"]
+    first = CliRunner().invoke(main, args)
+    assert first.exit_code == 0, first.output
+    # three units failed in that run (written through the store, as the runner writes a failure)
+    store = ResultsStore(out / "results")
+    run = json.loads((out / "results" / "run.json").read_text())
+    units = sorted(run["table"]["H1"])[:3]
+    for shape, key in units:
+        record = store.read_unit(shape, "H1", key)
+        record.update(status="failed", error=f"RuntimeError: doctored on {shape}")
+        store.write_unit(record)
+    again = CliRunner().invoke(main, args)
+    assert again.exit_code == 1, again.output
+    line = next(line for line in again.output.splitlines() if "units failed" in line)
+    assert line.startswith("3 of 45 units failed (H1 on ")
+    assert all(f"H1 on {shape}" in line for shape, _ in units)
+    assert f"first error: RuntimeError: doctored on {units[0][0]}" in line and "--retry-failed" in line
+    retried = CliRunner().invoke(main, [*args, "--retry-failed"])
+    assert retried.exit_code == 0, retried.output
+    assert all(store.read_unit(shape, "H1", key)["status"] == "ok" for shape, key in units)
+
+
+def test_8_a_reproduce_that_fails_before_writing_removes_the_folder_it_created(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+
+    from shrecbench.cli import main
+
+    monkeypatch.delenv("SHRECBENCH_TOSCA", raising=False)
+    out = tmp_path / "new"
+    result = CliRunner().invoke(main, ["reproduce", "--settings", "H1", "--nulls", "michael1", "-o", str(out)])
+    assert result.exit_code == 2 and "no null shape michael1" in result.output, result.output
+    assert not out.exists()
+    kept = tmp_path / "mine"
+    kept.mkdir()
+    result = CliRunner().invoke(main, ["reproduce", "--settings", "H1", "--nulls", "michael1", "-o", str(kept)])
+    assert result.exit_code == 2 and kept.is_dir()  # a folder it did not create stays
+
+
+def test_8_evaluate_names_the_first_error_of_a_setting_that_failed_on_every_shape(tmp_path, rogue, sphere_dataset):
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
+    done = cli("evaluate", "-d", "fails", "-d", "random:count=10", "--data", str(data), "-o", str(tmp_path / "out"),
+               "--plugin", "sbrogueplug", "--no-progress", cwd=tmp_path)
+    assert done.returncode == 1, done.stderr
+    row = next(line for line in done.stdout.splitlines() if line.startswith("fails "))
+    assert "failed on every shape" in row and "the failure of ball" in row, done.stdout
+    assert "see the status and error columns" not in done.stderr
+    assert "2 of 4 units failed (fails on ball." in done.stderr and "first error: " in done.stderr, done.stderr
+

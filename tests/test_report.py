@@ -88,7 +88,7 @@ def test_markdown_table_has_the_papers_columns():
     text = tables.markdown_table(tables.paper_table(frame, "A"))
     lines = text.splitlines()
     assert lines[0] == "| Transform. | 1 | \u22642 | \u22643 | \u22644 | \u22645 |"
-    assert lines[2] == "| Isometry | 98.00 | 98.50 | 98.50 | 98.50 | 98.50 |"
+    assert lines[2] == "| Isometry | 98.00 | 98.50 |  |  |  |"  # strengths 3-5 not run: blank (issue 21, 9)
     assert lines[-1].startswith("| **Average** | 98.00 |")
 
 

@@ -49,7 +49,7 @@ def evaluate_command(detectors, descriptors, data, out, jobs, scheduler, unit_ti
     """
     import signal
 
-    from shrecbench.core.bench.report.tables import average_points, failures, paper_table
+    from shrecbench.core.bench.report.tables import average_points, failure_summary, failures, paper_table
     from shrecbench.core.bench.runner import Interrupted, evaluate
     from shrecbench.core.bench.vocabulary import of_run
 
@@ -80,7 +80,8 @@ def evaluate_command(detectors, descriptors, data, out, jobs, scheduler, unit_ti
     for setting in dict.fromkeys(frame["setting"]):
         rows = frame[frame["setting"] == setting]
         metric = vocab.main_metric(rows["kind"].iloc[0], set(rows["metric"]))
-        average = paper_table(frame, setting, metric, vocab).loc["Average"].iloc[-1]
+        ran = paper_table(frame, setting, metric, vocab).loc["Average"].dropna()  # up to the last strength run
+        average = ran.iloc[-1] if len(ran) else float("nan")
         points = average_points(frame, setting)
         shown = f"{average:8.2f}" if average == average else "       -"
         count = f"{points:7.0f}" if points == points else "      -"
@@ -88,12 +89,13 @@ def evaluate_command(detectors, descriptors, data, out, jobs, scheduler, unit_ti
         if setting in this_run:  # the exit status is about this run; earlier runs' settings are only shown
             total_failed += failed
             total_units += rows["shape"].nunique()
-        mark = ("  (failed on every shape)" if failed == rows["shape"].nunique() else
+        first = failures(frame, setting)["error"].iloc[0] if failed else ""
+        mark = (f"  (failed on every shape: {first})" if failed == rows["shape"].nunique() else
                 "  (incomplete: averages over the shapes it finished)") if failed else ""
         click.echo(f"{setting:<28} {metric:<20} {shown} {count} {failed:7d}{mark}")
     click.echo(f"results: {out}/results.{results_format}  (report: shrecbench report {out})")
     if total_failed:
-        click.echo(f"{total_failed} of {total_units} units failed (see the status and error columns)", err=True)
+        click.echo(failure_summary(frame, sorted(this_run)), err=True)
         raise SystemExit(1)
 
 

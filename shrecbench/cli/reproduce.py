@@ -50,20 +50,25 @@ def _command_line(ctx: click.Context) -> str:
               help="Hand-written reasons for the gaps ('## <gap id>' sections) [default: results-gaps.md beside --doc].")
 @click.option("--no-renderings", is_flag=True, help="Skip the renderings of detected points in the report (faster).")
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
-def reproduce_command(data, out, jobs, scheduler, settings, nulls, doc, gaps, no_renderings, no_progress) -> None:  # type: ignore[no-untyped-def]
+@click.option("--retry-failed", is_flag=True, help="Also compute again the units that failed in an earlier run into OUT.")
+def reproduce_command(data, out, jobs, scheduler, settings, nulls, doc, gaps, no_renderings, no_progress,  # type: ignore[no-untyped-def]
+                      retry_failed) -> None:
     """Generate the data set from TOSCA, run the paper's 14 settings as it pairs them, and compare with its tables.
 
     Writes the tables, the winners tables and the report (OUT/report), and the comparison with the
     published values (OUT/comparison.md, .csv, .json): every cell, each setting's average, the class
     effect, the winners against Tables 9 and 16, the paper's four findings, and the gaps to explain.
-    A second run with the same OUT computes only what is missing.
+    A second run with the same OUT computes only what is missing (--retry-failed: and what failed).
+
+    Exit status: 0 when every unit passed, 1 when any failed (named on stderr with the first
+    error), 2 on an input or output error.
     """
     from shrecbench.core.bench.reproduce import STAGES, reproduce
 
     command = _command_line(click.get_current_context())
     result = reproduce(data=data, out=out, jobs=jobs, settings=_split(settings) or None, nulls=_split(nulls) or None,
                        renderings=not no_renderings, doc=doc, gaps=gaps, progress=not no_progress,
-                       command=command, say=click.echo, scheduler=scheduler)
+                       command=command, say=click.echo, scheduler=scheduler, retry_failed=retry_failed)
     comparison = result.comparison
     click.secho(f"\n{'setting':<8} {'ours':>9} {'paper':>9} {'ours-paper':>11}", bold=True)
     for row in comparison.averages.itertuples(index=False):
@@ -90,6 +95,10 @@ def reproduce_command(data, out, jobs, scheduler, settings, nulls, doc, gaps, no
     for kind in ("comparison", "cells", "json", "html", "doc"):
         if kind in result.paths:
             click.echo(f"{kind}: {result.paths[kind]}")
+    if result.failed:
+        click.echo(f"{result.failed} (the averages leave them out; run again with --retry-failed to compute them "
+                   "again)", err=True)
+        raise SystemExit(1)
 
 
 COMMANDS = [reproduce_command]

@@ -68,6 +68,13 @@ class Reproduction:
     seconds: dict[str, float] = field(default_factory=dict)
     paths: dict[str, Path] = field(default_factory=dict)
 
+    @property
+    def failed(self) -> str:
+        """The line naming the failed units (count, the first few, the first error); ``""`` if none failed."""
+        from shrecbench.core.bench.report.tables import failure_summary
+
+        return failure_summary(self.frame) if not self.frame.empty else ""
+
 
 def tosca_source(data: str | os.PathLike[str] | None) -> Path | None:
     """``data``, else ``$SHRECBENCH_TOSCA``, else ``None`` (the embedded default will be used)."""
@@ -224,14 +231,35 @@ def reproduce(
     command: str = "shrecbench reproduce",
     say: Callable[[str], None] = print,
     scheduler: str | None = None,
+    retry_failed: bool = False,
 ) -> Reproduction:
     """Run the paper's benchmark and compare with its tables (see the module docstring).
 
     ``settings`` are paper names (default: all 14), ``nulls`` null shape names (default: all in
     the data). ``doc`` also writes the comparison there (``docs/results.md``); ``gaps`` is the
     hand-written notes on gaps (default: ``results-gaps.md`` beside ``doc``). ``scheduler`` runs
-    the evaluation on a Dask cluster (see :func:`shrecbench.core.bench.runner.evaluate`).
+    the evaluation on a Dask cluster (see :func:`shrecbench.core.bench.runner.evaluate`);
+    ``retry_failed`` computes again the units that failed in an earlier run into ``out``.
+    :attr:`Reproduction.failed` names the units that failed. An ``out`` this call created is
+    removed again when it fails before writing anything into it.
     """
+    out = Path(out)
+    created = not out.exists()
+    try:
+        return _reproduce(data, out, jobs, settings, nulls, renderings, doc, gaps, progress, command, say,
+                          scheduler, retry_failed)
+    except BaseException:
+        if created and out.is_dir() and not any(p.is_file() for p in out.rglob("*")):
+            import shutil
+
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _reproduce(data: str | os.PathLike[str] | None, out: Path, jobs: int, settings: Sequence[str] | None,
+               nulls: Sequence[str] | None, renderings: bool, doc: str | os.PathLike[str] | None,
+               gaps: str | os.PathLike[str] | None, progress: bool, command: str, say: Callable[[str], None],
+               scheduler: str | None, retry_failed: bool) -> Reproduction:
     from shrecbench import __version__
 
     from shrecbench.core.bench.report.html import build_report
@@ -248,7 +276,6 @@ def reproduce(
     from shrecbench.core.plugin.registry import default_registry
 
     paper.check_registered(chosen, default_registry())
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     seconds: dict[str, float] = {}
     source = tosca_source(data)
@@ -264,7 +291,7 @@ def reproduce(
         detectors=[s.spec for s in chosen if s.kind == "detector"],
         descriptors=[s.spec for s in chosen if s.kind == "descriptor"],
         data=dataset, out=out / "results", jobs=jobs, resume=True, nulls=list(nulls) if nulls else None,
-        metrics=list(paper.METRICS), progress=progress, scheduler=scheduler,
+        metrics=list(paper.METRICS), progress=progress, scheduler=scheduler, retry_failed=retry_failed,
     )
     seconds["evaluate"] = time.perf_counter() - clock
     say(f"[evaluate] {frame['shape'].nunique()} shapes x {len(chosen)} settings: {seconds['evaluate']:.1f} s")

@@ -146,7 +146,7 @@ def replicates(
         for r, (c, _) in enumerate(rows):
             for j, (_, strengths) in enumerate(columns):
                 member = np.flatnonzero((klass == c) & np.isin(strength, strengths))
-                if not len(member):
+                if not np.any(strength[member] == strengths[-1]):  # its last strength not run: blank, not copied
                     continue
                 cell = values[:, member]
                 weights = two_level_weights(cluster[member], draws, rng)

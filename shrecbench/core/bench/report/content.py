@@ -13,7 +13,7 @@ import pandas as pd
 
 from shrecbench.core.bench.dataset import Dataset
 from shrecbench.core.errors import DatasetError, ShrecbenchError
-from shrecbench.core.bench.store import ResultsStore, read_table, slug
+from shrecbench.core.bench.store import ResultsStore, ResultsTableError, read_table, slug
 from shrecbench.core.bench import vocabulary
 from shrecbench.core.bench.report import confidence, plots, tables
 from shrecbench.core.bench.report.intervals import LEVEL, N_BOOT, SEED
@@ -65,11 +65,32 @@ def load_results(results: str | os.PathLike[str]) -> tuple[pd.DataFrame, Results
         table = next((c for c in candidates if c.exists()), None)
         if table is None:
             raise ShrecbenchError(f"{path}: no results table (results.csv or results.parquet) here")
-        return read_table(table), store, run
+        return check_complete(read_table(table), table, run), store, run
     if not path.exists():
         raise ShrecbenchError(f"{path}: no such results file or directory")
     store = ResultsStore(path.parent) if (path.parent / "run.json").exists() else None
-    return read_table(path), store, (store.read_run() or {}) if store else {}
+    run = (store.read_run() or {}) if store else {}
+    return check_complete(read_table(path), path, run), store, run
+
+
+def check_complete(frame: pd.DataFrame, path: Path, run: dict) -> pd.DataFrame:
+    """``frame``, if it holds every unit its run index (``run.json``'s ``table``) lists.
+
+    A table with fewer units (e.g. a results.csv truncated at a line boundary) is a
+    :class:`ResultsTableError` naming the file, not a report from partial data.
+    """
+    index = run.get("table") if isinstance(run, dict) else None
+    if not isinstance(index, dict) or (run.get("results") and Path(run["results"]).name != path.name):
+        return frame
+    listed = {(shape, setting) for setting, units in index.items() for shape, *_ in units}
+    found = set(zip(frame["shape"], frame["setting"])) if not frame.empty else set()
+    missing = listed - found
+    if missing:
+        shape, setting = sorted(missing)[0]
+        raise ResultsTableError(f"{path}: truncated: it has {len(listed & found)} of the {len(listed)} units its "
+                                f"run.json lists (missing {len(missing)}, first {setting} on {shape}); run "
+                                "'shrecbench evaluate ... --resume' into the same --out to write it again")
+    return frame
 
 
 def _shape_points(store: ResultsStore) -> dict[str, dict[str, np.ndarray]]:

@@ -3,7 +3,8 @@
 Per setting: rows are the registered transformation classes (in their registered order, with
 their registered titles; a class of the results that no plugin registers after them) and their Average, columns the strengths ``1, <=2, <=3, <=4, <=5``; the
 cell for class ``c`` and column ``<=s`` is the mean of the metric over every shape of class ``c``
-with strength at most ``s`` (over all null shapes), and the Average row is the mean of the class
+with strength at most ``s`` (over all null shapes), blank when no shape of class ``c`` has strength
+``s`` (a strength that was not run: never the previous column's value again), and the Average row is the mean of the class
 rows, as in the paper. Each kind of method is ranked by the first metric of the run that scores it,
 shown as that metric registered (percent or plain). The winners table names, per cell, the setting
 with the best value (in the metric's registered direction).
@@ -46,8 +47,10 @@ def paper_table(frame: pd.DataFrame, setting: str, metric: str | None = None,
     table = pd.DataFrame(index=titles + [AVERAGE], columns=STRENGTH_COLUMNS, dtype=float)
     for c, title in zip(classes, titles):
         of_class = values[values["class"] == c]
+        ran = set(of_class["strength"])
         for s, column in zip(STRENGTHS, STRENGTH_COLUMNS):
-            table.loc[title, column] = of_class.loc[of_class["strength"] <= s, "value"].mean()
+            if s in ran:  # a strength that was not run leaves its column blank, not a copy of the one before
+                table.loc[title, column] = of_class.loc[of_class["strength"] <= s, "value"].mean()
     table.loc[AVERAGE] = table.drop(index=AVERAGE).mean(axis=0, skipna=True)
     unknown = [vocab.title(c) for c in classes if c not in vocab.classes]
     return table.drop(index=[t for t in unknown if table.loc[t].isna().all()])
@@ -69,6 +72,21 @@ def failures(frame: pd.DataFrame, setting: str | None = None) -> pd.DataFrame:
     if setting is not None:
         rows = rows[rows["setting"] == setting]
     return rows.drop_duplicates(["shape", "setting"])[["shape", "setting", "error"]].reset_index(drop=True)
+
+
+def failure_summary(frame: pd.DataFrame, settings: list[str] | None = None, shown: int = 3) -> str:
+    """``"45 of 90 units failed (H1 on cow.noise.1, ...); first error: ..."``, or ``""`` when none failed.
+
+    ``settings`` limits the count to those settings (default: every setting of ``frame``).
+    """
+    rows = frame if settings is None else frame[frame["setting"].isin(settings)]
+    failed = failures(rows)
+    if failed.empty:
+        return ""
+    total = len(rows.drop_duplicates(["shape", "setting"]))
+    named = ", ".join(f"{r.setting} on {r.shape}" for r in failed.head(shown).itertuples(index=False))
+    more = ", ..." if len(failed) > shown else ""
+    return f"{len(failed)} of {total} units failed ({named}{more}); first error: {failed['error'].iloc[0]}"
 
 
 def caption(frame: pd.DataFrame, setting: str, number: int | None = None, metric: str | None = None,
