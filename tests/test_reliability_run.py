@@ -69,6 +69,14 @@ PLUGIN = textwrap.dedent('''
             raise RuntimeError(f"the failure of {mesh.name}")
 
 
+    class Notes:
+        def __init__(self, note):
+            self.note = note
+
+        def detect(self, mesh, ctx):
+            return np.arange(0, mesh.n_vertices, 7)
+
+
     class Sleeps:
         def detect(self, mesh, ctx):
             time.sleep(600)
@@ -85,6 +93,8 @@ PLUGIN = textwrap.dedent('''
                  params=[Param("pid_file", str, "", "")])
         register("sleeps", Sleeps, version="1", summary="sleeps 10 minutes")
         register("fails", Fails, version="1", summary="raises on every mesh")
+        register("notes", Notes, version="1", summary="a free-text parameter (HTML in the report)",
+                 params=[Param("note", str, "", "")])
 ''')
 
 
@@ -345,3 +355,140 @@ def test_8_evaluate_names_the_first_error_of_a_setting_that_failed_on_every_shap
     assert "see the status and error columns" not in done.stderr
     assert "2 of 4 units failed (fails on ball." in done.stderr and "first error: " in done.stderr, done.stderr
 
+
+# -- 10: the smaller items ----------------------------------------------------------------------------------
+
+def test_10_an_unknown_scheduler_address_is_a_one_line_error_also_with_a_warm_cache(tmp_path, sphere_dataset):
+    from click.testing import CliRunner
+
+    from shrecbench.cli import main
+
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    out = str(tmp_path / "out")
+    args = ["evaluate", "-d", "random:count=10", "--data", str(data), "-o", out, "--no-progress"]
+    for extra in ([], ["--resume"]):  # cold, then every unit computed already
+        if extra:
+            assert CliRunner().invoke(main, args).exit_code == 0
+        result = CliRunner().invoke(main, [*args, *extra, "--scheduler", "nonsense"])
+        assert result.exit_code == 2, result.output
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("Error: --scheduler nonsense: not an address"), result.output
+    result = CliRunner().invoke(main, [*args, "--resume", "--scheduler", "http://host:8786"])
+    assert result.exit_code == 2 and "unknown protocol 'http'" in result.output, result.output
+
+
+def test_10_a_full_disk_or_ulimit_f_names_the_file(tmp_path, sphere_dataset, monkeypatch):
+    import errno
+    import resource
+
+    from click.testing import CliRunner
+
+    from shrecbench.cli import main
+    from shrecbench.core.geometry.files import atomic_write_bytes
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with monkeypatch.context() as patch:
+        patch.setattr(os, "fsync", full)
+        with pytest.raises(OSError) as caught:
+            atomic_write_bytes(tmp_path / "a" / "b.json", b"{}")
+    assert caught.value.errno == errno.ENOSPC and caught.value.filename == str(tmp_path / "a" / "b.json")
+    assert list((tmp_path / "a").iterdir()) == []  # no .part left
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    with monkeypatch.context() as patch:
+        patch.setattr(os, "fsync", full)
+        result = CliRunner().invoke(main, ["evaluate", "-d", "random:count=10", "--data", str(data),
+                                           "-o", str(tmp_path / "out"), "--no-progress", "--jobs", "1"])
+    assert result.exit_code == 2, result.output
+    last = result.output.strip().splitlines()[-1]
+    assert last.startswith(f"Error: {tmp_path / 'out'}") and last.endswith(": No space left on device"), last
+
+    def small_files():  # ulimit -f 2 (2 KiB): Python ignores SIGXFSZ, so a longer write fails with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (2048, 2048))
+
+    out = tmp_path / "limited"
+    code = "import sys; sys.path.pop(0); from shrecbench.cli import main; sys.argv[0] = 'shrecbench'; main()"
+    done = subprocess.run([sys.executable, "-c", code, "evaluate", "-d", "random:count=10", "-d", "fps:count=10",
+                           "--data", str(data), "-o", str(out), "--no-progress", "--no-cache"],
+                          capture_output=True, text=True, preexec_fn=small_files, cwd=tmp_path, timeout=300,
+                          env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+    assert done.returncode == 2, done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"Error: {out}{os.sep}") and last.endswith(": File too large"), done.stderr
+
+
+def test_10_warnings_about_unreadable_cache_files_do_not_advise_loading_pickles(tmp_path, caplog):
+    import logging
+    import pickle
+
+    from shrecbench.core.bench.store import ResultsStore
+    from shrecbench.core.geometry.diskcache import DiskCache
+
+    payload = pickle.dumps({"anything": 1})
+    cache = DiskCache(tmp_path / "cache")
+    entry = cache.path("ab" * 32, "some-entry")
+    entry.parent.mkdir(parents=True)
+    entry.write_bytes(payload)
+    store = ResultsStore(tmp_path / "out")
+    null = store.null_path("ball", "random:count=10", "k" * 16)
+    null.parent.mkdir(parents=True, exist_ok=True)
+    null.write_bytes(payload)
+    with caplog.at_level(logging.WARNING):
+        assert cache.load("ab" * 32, "some-entry") is None
+        assert store.load_null("ball", "random:count=10", "k" * 16) is None
+    warnings = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+    assert len(warnings) == 2, warnings
+    for message in warnings:
+        assert "pickled (object) data, which is never loaded" in message, message
+        assert "allow_pickle" not in message and "pickle.load" not in message and "trust" not in message, message
+
+
+def test_10_report_md_escapes_html_from_plugin_names_and_parameters(tmp_path, rogue, sphere_dataset):
+    data = sphere_dataset(tmp_path / "data", classes=("noise", "scale"), strengths=(1,))
+    out = tmp_path / "out"
+    setting = "notes:note=<img src=x onerror=alert(1)>"
+    done = cli("evaluate", "-d", setting, "-d", "fails", "--data", str(data), "-o", str(out),
+               "--plugin", "sbrogueplug", "--no-progress", cwd=tmp_path)
+    assert done.returncode == 1, done.stderr  # `fails` failed: the failures table is in the report too
+    done = cli("report", str(out), "--no-renderings", "--n-boot", "50", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    text = (out / "report" / "report.md").read_text()
+    assert "<img" not in text and "<" not in text.replace("&lt;", ""), text
+    assert "&lt;img src=x onerror=alert(1)&gt;" in text
+
+
+def test_10_an_item_with_an_equals_sign_in_a_later_d_is_not_merged_into_the_previous_setting(tmp_path,
+                                                                                             sphere_dataset):
+    from click.testing import CliRunner
+
+    from shrecbench.cli import main
+    from shrecbench.cli.options import split_settings
+
+    assert split_settings(["random:count=10", "seed=1"]) == ["random:count=10", "seed=1"]
+    assert split_settings(["random:count=10,seed=1", "fps"]) == ["random:count=10,seed=1", "fps"]
+    data = sphere_dataset(tmp_path / "data", classes=("noise",), strengths=(1,))
+    result = CliRunner().invoke(main, ["evaluate", "-d", "random:count=10", "-d", "seed=1", "--data", str(data),
+                                       "-o", str(tmp_path / "out"), "--no-progress"])
+    assert result.exit_code == 2, result.output
+    assert result.output.strip().splitlines()[-1].startswith("Error: unknown detector 'seed=1'"), result.output
+
+
+def test_10_the_pyarrow_floor_excludes_releases_with_cve_2023_47248():
+    import tomllib
+
+    from packaging.requirements import Requirement
+
+    import shrecbench
+
+    pyproject = Path(shrecbench.__file__).parents[1] / "pyproject.toml"  # of the checkout whose code is tested
+    if not pyproject.is_file():
+        pytest.skip("shrecbench is not imported from a checkout")
+    project = tomllib.loads(pyproject.read_text())["project"]
+    requirements = [Requirement(r) for r in project["dependencies"]]
+    requirements += [Requirement(r) for extra in project.get("optional-dependencies", {}).values() for r in extra]
+    pyarrow = [r for r in requirements if r.name == "pyarrow"]
+    assert pyarrow
+    for requirement in pyarrow:  # 0.14.0 to 14.0.0 deserialize untrusted IPC and Parquet data unsafely
+        assert not requirement.specifier.contains("14.0.0") and not requirement.specifier.contains("13.0.0")
+        assert requirement.specifier.contains("14.0.1")

@@ -33,16 +33,19 @@ def split_settings(values: Iterable[str]) -> list[str]:
     """Method settings from repeatable, comma-separated values.
 
     A comma also separates a setting's parameters (``NAME:count=50,seed=1``), so an item holding
-    ``=`` but no ``:``/``@`` before it continues the previous setting: ``"A,B:count=50,seed=1,C"``
-    is ``["A", "B:count=50,seed=1", "C"]``.
+    ``=`` but no ``:``/``@`` before it continues the previous setting of the same value:
+    ``"A,B:count=50,seed=1,C"`` is ``["A", "B:count=50,seed=1", "C"]``. A value never continues
+    the setting of the one before it (``-d B:count=50 -d seed=1`` is two settings, the second an
+    unknown method, not ``B:count=50,seed=1``).
     """
     settings: list[str] = []
     for value in values:
+        first = len(settings)  # settings of this value start here
         for item in (part.strip() for part in str(value).split(",")):
             if not item:
                 continue
             head = item.split("=", 1)[0]
-            if settings and "=" in item and ":" not in head and "@" not in head:
+            if len(settings) > first and "=" in item and ":" not in head and "@" not in head:
                 settings[-1] += "," + item
             else:
                 settings.append(item)

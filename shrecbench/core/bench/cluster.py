@@ -61,7 +61,33 @@ def parse_address(address: str) -> tuple[str, Any]:
         if not Path(text).is_file():
             raise ParameterError(f"--scheduler {address}: no such scheduler file")
         return "file", text
+    problem = address_problem(text)
+    if problem:
+        raise ParameterError(f"--scheduler {address}: {problem}; give a scheduler address (tcp://host:8786), "
+                             "a scheduler file (.json) or local:N")
     return "address", text
+
+
+PROTOCOLS = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+"""The address schemes of ``distributed``."""
+
+
+def address_problem(text: str) -> str:
+    """Why ``text`` is not a scheduler address (``[scheme://]host:port``), or ``""`` if it is one.
+
+    Checked before anything else, so a mistyped address is an error even when every unit is cached.
+    """
+    scheme, sep, rest = text.rpartition("://")
+    if sep and scheme not in PROTOCOLS:
+        return f"unknown protocol {scheme!r} (one of {', '.join(PROTOCOLS)})"
+    if scheme == "inproc":
+        return ""
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host.strip("[]"):
+        return "not an address: no host:port"
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        return f"the port {port!r} is not a number from 1 to 65535"
+    return ""
 
 
 def require_dask() -> Any:

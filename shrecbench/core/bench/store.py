@@ -72,8 +72,9 @@ class StoreLocked(ShrecbenchError):
 
 
 def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip().splitlines()
-    return f"{type(exc).__name__}: {text[0] if text else ''}"
+    from shrecbench.core.unreadable import reason
+
+    return reason(exc)  # never numpy's advice to load a pickle
 
 
 NAME_LENGTH = 60

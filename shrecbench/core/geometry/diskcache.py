@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.unreadable import reason
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +59,7 @@ class DiskCache:
                 meta = json.loads(bytes(data["__meta__"]).decode())
                 arrays = {name: data[name] for name in data.files if name != "__meta__"}
         except Exception as exc:  # truncated or foreign file: a miss, not a crash
-            log.warning("disk cache entry %s is unreadable (%s); recomputing", path, exc)
+            log.warning("disk cache entry %s is unreadable (%s); recomputing", path, reason(exc))
             return None
         expected = {"format": FORMAT_VERSION, "mesh": mesh_hash, "key": slug}
         if any(meta.get(k) != v for k, v in expected.items()) or meta.get("digest") != _digest(arrays):

@@ -45,10 +45,13 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~current_umask())
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+                handle.flush()
+                os.fsync(handle.fileno())
+        except OSError as exc:  # ENOSPC, EFBIG (ulimit -f), EDQUOT: the error names no file; name it
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
         os.replace(tmp, path)
     except BaseException:
         try:

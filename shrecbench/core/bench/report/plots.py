@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -11,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from shrecbench.core.bench.dataset import STRENGTHS
+from shrecbench.core.geometry.files import atomic_write_bytes
 from shrecbench.core.bench.vocabulary import Vocabulary, default_vocabulary
 
 if TYPE_CHECKING:
@@ -89,12 +91,11 @@ def strength_plot(
     if title:
         fig.suptitle(title, y=0.995, fontsize=10, x=0.01, ha="left")
     fig.tight_layout(rect=(0, 0, 1, 0.93))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.part.png")
-    fig.savefig(tmp, dpi=100)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=100)
     plt.close(fig)
-    os.replace(tmp, path)
+    path = Path(path)
+    atomic_write_bytes(path, buffer.getvalue())  # a full disk is an error naming the file, no .part left
     return path
 
 

@@ -7,12 +7,14 @@ TOSCA; the camera looks along the direction in which the shapes are thinnest, un
 
 from __future__ import annotations
 
+import io
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from shrecbench.core.geometry.files import atomic_write_bytes
 from shrecbench.core.geometry.mesh import Mesh
 
 
@@ -80,10 +82,9 @@ def render_shapes(
         if titles is not None:
             ax.set_title(titles[index], fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.part.png")
-    fig.savefig(tmp, dpi=dpi)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
     plt.close(fig)
-    os.replace(tmp, path)
+    path = Path(path)
+    atomic_write_bytes(path, buffer.getvalue())  # a full disk is an error naming the file, no .part left
     return path

@@ -201,8 +201,11 @@ def formatted(table: pd.DataFrame, decimals: int = 2) -> pd.DataFrame:
 
 def markdown_table(table: pd.DataFrame, decimals: int = 2, corner: str = "Transform.") -> str:
     """A GitHub-flavoured Markdown pipe table of a paper-layout (or winners) table."""
+    from shrecbench.core.bench.report.escape import markdown_cell
+
     text = formatted(table, decimals)
-    header = f"| {corner} | " + " | ".join(text.columns) + " |"
+    header = f"| {corner} | " + " | ".join(markdown_cell(c) for c in text.columns) + " |"
     rule = "|---|" + "|".join("---:" for _ in text.columns) + "|"
-    body = [f"| {'**' + i + '**' if i == AVERAGE else i} | " + " | ".join(text.loc[i]) + " |" for i in text.index]
+    body = [f"| {'**' + i + '**' if i == AVERAGE else markdown_cell(i)} | "
+            + " | ".join(markdown_cell(c) for c in text.loc[i]) + " |" for i in text.index]
     return "\n".join([header, rule, *body])
