@@ -114,19 +114,59 @@ def _announce_on_worker(unit: tuple[str, str] | None) -> None:
 
 
 def run_on_worker(fn: Callable[..., Any], args: tuple, kwargs: dict) -> Any:
-    """Run one job on a Dask worker, announcing its start and each unit it starts."""
+    """Run one job on a Dask worker, announcing its start and each unit it starts.
+
+    Whatever the job raises reaches the command as an ``Exception`` (a ``SystemExit`` would end the
+    worker's task thread and never finish the task). On a one-thread worker (``local:N``, or
+    ``dask worker --nthreads 1`` as docs/scaling.md says), processes the job started and left
+    running are ended when it returns: a Dask worker outlives its jobs, and closing it does not
+    reliably end its children.
+    """
     from shrecbench.core.bench import jobs
 
     from shrecbench.core.bench.executors import as_exception
 
     jobs.set_announcer(_announce_on_worker)  # one per process; it finds the calling task itself
     _announce_on_worker(None)
+    before = _descendants() if _one_thread() else None
     try:
         return fn(*args, **kwargs)
     except Exception:
         raise
     except BaseException as exc:  # noqa: BLE001 - a SystemExit would end the worker's task thread, never the task
         raise as_exception(exc) from None
+    finally:
+        if before is not None:
+            end_new_descendants(before)
+
+
+def _one_thread() -> bool:
+    """Whether this Dask worker runs one task at a time (so a process started meanwhile is this job's)."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return False
+    return getattr(getattr(worker, "state", None), "nthreads", getattr(worker, "nthreads", 0)) == 1
+
+
+def _descendants() -> set[int]:
+    import psutil  # a dependency of distributed
+
+    return {child.pid for child in psutil.Process().children(recursive=True)}
+
+
+def end_new_descendants(before: set[int]) -> list[int]:
+    """Kill this process's descendants whose pid is not in ``before``; returns their pids."""
+    import psutil
+
+    new = [child for child in psutil.Process().children(recursive=True) if child.pid not in before]
+    for child in new:
+        with contextlib.suppress(psutil.Error):
+            child.kill()
+    psutil.wait_procs(new, timeout=5)
+    return [child.pid for child in new]
 
 
 def dask_setup(worker: Any) -> None:
