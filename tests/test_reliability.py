@@ -396,7 +396,8 @@ def test_7_a_method_that_failed_on_most_shapes_never_wins_on_shapes_it_did_not_f
     # compared on the isometry shapes only (both finished them; the identity ground truth makes both
     # repeatabilities 100%): a tie, where the per-method averages made flaky the sole Average winner
     both = "flaky" + INCOMPLETE + "/random:count=10"
-    assert winners.loc["Isometry", "1"] == both and winners.loc["Average", "≤5"] == both
+    assert winners.loc["Isometry", "1"] == both and winners.loc["Average", "≤2"] == both
+    assert winners.loc["Average", "≤5"] == ""  # strengths 3-5 not run: blank (issue 21, finding 9)
     assert winners.loc["Scale", "1"] == "" and winners.loc["Noise", "1"] == ""  # flaky finished none of them
 
 
