@@ -132,7 +132,8 @@ def test_a_third_party_metric_and_class_take_part_like_built_in_ones(installed, 
     table = tables.paper_table(frame, "first-k", vocab=vocab)
     assert list(table.index[:2]) == ["Twisted copy", "Isometry"]
     assert table.loc["Twisted copy", "1"] == pytest.approx(50.0) and table.loc["Twisted copy", "\u22642"] == pytest.approx(50.0)
-    assert table.loc["Average", "\u22645"] == pytest.approx(50.0)  # the mean of the two classes present
+    assert table.loc["Average", "\u22642"] == pytest.approx(50.0)  # the mean of the two classes present
+    assert table[["\u22643", "\u22644", "\u22645"]].isna().all().all()  # strengths 3-5 not generated: blank
 
     reported = runner.invoke(main, ["report", str(out), "--no-renderings"])
     assert reported.exit_code == 0, reported.output
@@ -140,4 +141,4 @@ def test_a_third_party_metric_and_class_take_part_like_built_in_ones(installed, 
     assert "<th>Twisted copy</th>" in html and "50.00" in html
     assert "Exact hits of first-k, in percent." in html
     markdown = (out / "report" / "report.md").read_text()
-    assert "| Twisted copy | 50.00 | 50.00 | 50.00 | 50.00 | 50.00 |" in markdown
+    assert "| Twisted copy | 50.00 | 50.00 |  |  |  |" in markdown  # strengths 3-5 not run: blank
