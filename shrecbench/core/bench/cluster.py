@@ -61,7 +61,33 @@ def parse_address(address: str) -> tuple[str, Any]:
         if not Path(text).is_file():
             raise ParameterError(f"--scheduler {address}: no such scheduler file")
         return "file", text
+    problem = address_problem(text)
+    if problem:
+        raise ParameterError(f"--scheduler {address}: {problem}; give a scheduler address (tcp://host:8786), "
+                             "a scheduler file (.json) or local:N")
     return "address", text
+
+
+PROTOCOLS = ("tcp", "tls", "ucx", "ws", "wss", "inproc")
+"""The address schemes of ``distributed``."""
+
+
+def address_problem(text: str) -> str:
+    """Why ``text`` is not a scheduler address (``[scheme://]host:port``), or ``""`` if it is one.
+
+    Checked before anything else, so a mistyped address is an error even when every unit is cached.
+    """
+    scheme, sep, rest = text.rpartition("://")
+    if sep and scheme not in PROTOCOLS:
+        return f"unknown protocol {scheme!r} (one of {', '.join(PROTOCOLS)})"
+    if scheme == "inproc":
+        return ""
+    host, colon, port = rest.rpartition(":")
+    if not colon or not host.strip("[]"):
+        return "not an address: no host:port"
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        return f"the port {port!r} is not a number from 1 to 65535"
+    return ""
 
 
 def require_dask() -> Any:
@@ -88,12 +114,59 @@ def _announce_on_worker(unit: tuple[str, str] | None) -> None:
 
 
 def run_on_worker(fn: Callable[..., Any], args: tuple, kwargs: dict) -> Any:
-    """Run one job on a Dask worker, announcing its start and each unit it starts."""
+    """Run one job on a Dask worker, announcing its start and each unit it starts.
+
+    Whatever the job raises reaches the command as an ``Exception`` (a ``SystemExit`` would end the
+    worker's task thread and never finish the task). On a one-thread worker (``local:N``, or
+    ``dask worker --nthreads 1`` as docs/scaling.md says), processes the job started and left
+    running are ended when it returns: a Dask worker outlives its jobs, and closing it does not
+    reliably end its children.
+    """
     from shrecbench.core.bench import jobs
+
+    from shrecbench.core.bench.executors import as_exception
 
     jobs.set_announcer(_announce_on_worker)  # one per process; it finds the calling task itself
     _announce_on_worker(None)
-    return fn(*args, **kwargs)
+    before = _descendants() if _one_thread() else None
+    try:
+        return fn(*args, **kwargs)
+    except Exception:
+        raise
+    except BaseException as exc:  # noqa: BLE001 - a SystemExit would end the worker's task thread, never the task
+        raise as_exception(exc) from None
+    finally:
+        if before is not None:
+            end_new_descendants(before)
+
+
+def _one_thread() -> bool:
+    """Whether this Dask worker runs one task at a time (so a process started meanwhile is this job's)."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return False
+    return getattr(getattr(worker, "state", None), "nthreads", getattr(worker, "nthreads", 0)) == 1
+
+
+def _descendants() -> set[int]:
+    import psutil  # a dependency of distributed
+
+    return {child.pid for child in psutil.Process().children(recursive=True)}
+
+
+def end_new_descendants(before: set[int]) -> list[int]:
+    """Kill this process's descendants whose pid is not in ``before``; returns their pids."""
+    import psutil
+
+    new = [child for child in psutil.Process().children(recursive=True) if child.pid not in before]
+    for child in new:
+        with contextlib.suppress(psutil.Error):
+            child.kill()
+    psutil.wait_procs(new, timeout=5)
+    return [child.pid for child in new]
 
 
 def dask_setup(worker: Any) -> None:

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from shrecbench.core.geometry.files import atomic_write_bytes
+from shrecbench.core.unreadable import reason
 
 log = logging.getLogger(__name__)
 
@@ -71,7 +72,7 @@ class DiskCache:
                     raise ValueError("its metadata is not a mapping")
                 arrays = {name: data[name] for name in data.files if name != "__meta__"}
         except Exception as exc:  # truncated or foreign file: a miss, not a crash
-            log.warning("disk cache entry %s is unreadable (%s); recomputing", path, exc)
+            log.warning("disk cache entry %s is unreadable (%s); recomputing", path, reason(exc))
             return None
         if meta.get("format") != FORMAT_VERSION:
             log.debug("disk cache entry %s has format %r, not %d: a miss", path, meta.get("format"), FORMAT_VERSION)
