@@ -428,15 +428,16 @@ def sequential_clustering(points, values, candidates, radius):
     return np.array(accepted, dtype=np.int64)
 
 
+@pytest.mark.parametrize("pair_budget", [kernels.CLUSTERING_PAIR_BUDGET, 0])  # conflict graph; ball scan
 @pytest.mark.parametrize("seed", range(4))
-def test_clustering_equals_the_sequential_greedy_scan(seed):
+def test_clustering_equals_the_sequential_greedy_scan(seed, pair_budget):
     rng = np.random.default_rng(seed)
     points = rng.uniform(0, 1, size=(600, 3))
     values = rng.normal(size=600)
     values[:50] = values[50]  # ties are broken by index in both
     candidates = np.sort(rng.choice(600, 400, replace=False))
     radius = 0.12
-    chosen = kernels.select_clustering(points, values, candidates, radius)
+    chosen = kernels.select_clustering(points, values, candidates, radius, pair_budget=pair_budget)
     assert np.array_equal(chosen, sequential_clustering(points, values, candidates, radius))
     gaps = np.linalg.norm(points[chosen][:, None] - points[chosen][None], axis=2)
     assert gaps[~np.eye(chosen.size, dtype=bool)].min() >= radius

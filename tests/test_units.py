@@ -83,6 +83,13 @@ rounding-level change of a distance (x0.01 is not exact in binary) can flip one 
 Measured: SP3 on cow.sampling.1 at x0.01 finds 142 points against 141 (one extra, vertex 106).
 For them the test allows 2% of the points (at least one) to differ and the values to move by 2%."""
 
+FAST_MARCHING_DESCRIPTORS = ("SHK1", "SHK2")
+"""SHK1/SHK2 on the MeshLP spectrum with fast-marching distances: the crossing test and the cut-off
+of each propagation are comparisons that a rounding-level change of the simplified copy can flip,
+so the operator, its spectrum and the descriptors move by a little more than rounding. Measured
+(cow data set, x0.01 and x1000): descriptor distances within 2.8e-5 relative, the HK1/HK2 points
+the same. For them the values may move by 1e-4 relative (the points must still be equal)."""
+
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
@@ -109,7 +116,8 @@ def test_the_same_data_set_in_other_units_gives_the_same_results(runs, setting, 
     length = mine.index.get_level_values("metric").isin(["radius", "matching_radius"])
     np.testing.assert_allclose(theirs[length].to_numpy(), factor * mine[length].to_numpy(), rtol=1e-6)
     # (a distance of two equal images is rounding noise, ~1e-18: hence the absolute floor)
-    np.testing.assert_allclose(theirs[~length].to_numpy(), mine[~length].to_numpy(), rtol=1e-6, atol=1e-12)
+    rtol = 1e-4 if setting in FAST_MARCHING_DESCRIPTORS else 1e-6
+    np.testing.assert_allclose(theirs[~length].to_numpy(), mine[~length].to_numpy(), rtol=rtol, atol=1e-12)
     if setting not in ("random", "fps") and setting in DETECTORS:
         assert frame.loc[(frame["setting"] == setting) & (frame["metric"] == "repeatability"), "value"].notna().all()
 

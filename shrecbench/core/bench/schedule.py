@@ -9,7 +9,7 @@ null and its transformed shapes, and the shape jobs by their own estimated work,
 are the short ones and the workers finish close together. The order changes no result.
 
 The estimate (:func:`job_cost`) is a job's vertex count times the summed weight of its settings
-(:data:`SETTING_WEIGHTS`): the paper's settings' mean unit seconds per transformed shape in the
+(:func:`setting_weights`, from :data:`COSTS_FILE`): the paper's settings' mean unit seconds per transformed shape in the
 idle full TOSCA reproduction of ``docs/performance.md``; settings without a weight count as
 :data:`DEFAULT_WEIGHT`. It is proportional to seconds (the unit does not matter). Only the order
 matters, so stale weights make the order worse, never a number wrong.
@@ -17,28 +17,25 @@ matters, so stale weights make the order worse, never a number wrong.
 
 from __future__ import annotations
 
+import csv
+import functools
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
-SETTING_WEIGHTS: Mapping[str, float] = {
-    # unit seconds summed over the 135 TOSCA shapes (bench_reproduce at 48b1113, idle) / 135;
-    # HK1 with the exact MeshLP geodesics
-    "HK1": 18.7,
-    "SP1": 3.39,
-    "DHK2": 1.86,
-    "DHK1": 1.66,
-    "H3": 0.789,
-    "H1": 0.756,
-    "SP2": 0.635,
-    "H2": 0.616,
-    "SP3": 0.606,
-    "DHK3": 0.224,
-    "HK2": 0.14,
-    "SI": 0.124,
-    "SHK1": 0.0022,
-    "SHK2": 0.0022,
-}
-"""Relative cost of each setting (by method name) on a mean-sized shape, for ordering only."""
+COSTS_FILE = Path(__file__).with_name("data") / "setting-costs.csv"
+"""Package data: ``setting,seconds`` rows, each setting's mean unit seconds per transformed shape in
+the idle full TOSCA reproduction (the core names no plugin; the file's ``#`` lines say which run)."""
+
+
+@functools.cache
+def setting_weights() -> Mapping[str, float]:
+    """The weights of :data:`COSTS_FILE`, by setting name."""
+    lines = [line for line in COSTS_FILE.read_text().splitlines() if line.strip() and not line.startswith("#")]
+    return {row["setting"]: float(row["seconds"]) for row in csv.DictReader(lines)}
+
+
+
 
 DEFAULT_WEIGHT = 0.75
 """The weight of a setting not in :data:`SETTING_WEIGHTS` (about a Harris setting's)."""
@@ -46,7 +43,7 @@ DEFAULT_WEIGHT = 0.75
 
 def setting_weight(name: str) -> float:
     """The weight of the setting whose method is ``name``."""
-    return SETTING_WEIGHTS.get(name, DEFAULT_WEIGHT)
+    return setting_weights().get(name, DEFAULT_WEIGHT)
 
 
 def job_cost(n_vertices: int, methods: Sequence[Any]) -> float:

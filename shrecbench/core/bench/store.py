@@ -79,7 +79,7 @@ class StoreLocked(ShrecbenchError):
 
 
 def _first_line(exc: BaseException) -> str:
-    from shrecbench.core.unreadable import reason
+    from shrecbench.core.geometry.unreadable import reason
 
     return reason(exc)  # never numpy's advice to load a pickle
 

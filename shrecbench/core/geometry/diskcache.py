@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from shrecbench.core.geometry.files import atomic_write_bytes
-from shrecbench.core.unreadable import reason
+from shrecbench.core.geometry.unreadable import reason
 
 log = logging.getLogger(__name__)
 

@@ -513,21 +513,37 @@ def select_strongest(values: np.ndarray, candidates: np.ndarray, count: int) -> 
     return strength_order(values, candidates)[: max(0, int(count))]
 
 
-def select_clustering(points: np.ndarray, values: np.ndarray, candidates: np.ndarray, radius: float) -> np.ndarray:
+CLUSTERING_PAIR_BUDGET = 5_000_000
+"""Conflict pairs (estimated) above which :func:`select_clustering` scans sequentially instead of
+building the conflict graph: the graph's memory grows with the pairs, which grow with the square
+of the candidate count at a radius fixed relative to the shape (H3 on an 840k-vertex mesh: 20 GB)."""
+
+
+def select_clustering(
+    points: np.ndarray, values: np.ndarray, candidates: np.ndarray, radius: float,
+    pair_budget: int = CLUSTERING_PAIR_BUDGET,
+) -> np.ndarray:
     """Sipiran & Bustos's clustering: candidates by decreasing value, each dropped when it lies
     closer than ``radius`` (Euclidean) to one already accepted. Returns the accepted, strongest first.
 
-    The sequential greedy scan is computed in parallel rounds over the conflict graph of pairs
-    closer than ``radius`` (from a k-d tree): a remaining candidate stronger than all its
-    remaining neighbours is accepted, and its neighbours are removed. This gives exactly the
-    sequential result (each removal is by a stronger accepted candidate) in a few vectorized rounds.
+    Two exact ways to the sequential greedy scan's result, chosen by the conflict pairs (closer
+    than ``radius``) a sample of the candidates predicts: up to ``pair_budget`` pairs, parallel
+    rounds over the conflict graph (a remaining candidate stronger than all its remaining
+    neighbours is accepted and its neighbours are removed); beyond, the scan itself, one k-d tree
+    ball query per *accepted* candidate (crowded balls accept few), in memory linear in the
+    candidates.
     """
     order = strength_order(values, candidates)
     m = order.size
     if m == 0:
         return order
     pts = np.asarray(points, dtype=np.float64)[order]
-    pairs = cKDTree(pts).query_pairs(radius, output_type="ndarray")
+    tree = cKDTree(pts)
+    sample = pts[:: max(1, m // 1000)]
+    expected_pairs = 0.5 * m * (float(np.sum(tree.query_ball_point(sample, radius, return_length=True))) / len(sample))
+    if expected_pairs > pair_budget:
+        return order[_clustering_scan(tree, pts, radius)]
+    pairs = tree.query_pairs(radius, output_type="ndarray")
     if pairs.size:
         gap = np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1)
         pairs = pairs[gap < radius]
@@ -547,3 +563,23 @@ def select_clustering(points: np.ndarray, values: np.ndarray, candidates: np.nda
         hit = accept[first] & (state[second] == 0)
         state[second[hit]] = -1
     return order[state == 1]
+
+
+def _clustering_scan(tree: cKDTree, pts: np.ndarray, radius: float) -> np.ndarray:
+    """The sequential greedy scan over ``pts`` (strongest first): ranks of the accepted. One ball query
+    per accepted candidate; a loop over the accepted only, which a crowded radius keeps few."""
+    alive = np.ones(pts.shape[0], dtype=bool)
+    accepted = []
+    start = 0
+    while True:
+        rest = alive[start:]
+        if not rest.any():
+            break
+        i = start + int(rest.argmax())  # the strongest candidate no accepted one is near
+        accepted.append(i)
+        alive[i] = False
+        near = np.asarray(tree.query_ball_point(pts[i], radius), dtype=np.int64)
+        near = near[np.linalg.norm(pts[near] - pts[i], axis=1) < radius]
+        alive[near] = False
+        start = i + 1
+    return np.asarray(accepted, dtype=np.int64)

@@ -75,7 +75,7 @@ def failures(frame: pd.DataFrame, setting: str | None = None) -> pd.DataFrame:
 
 
 def failure_summary(frame: pd.DataFrame, settings: list[str] | None = None, shown: int = 3) -> str:
-    """``"45 of 90 units failed (H1 on cow.noise.1, ...); first error: ..."``, or ``""`` when none failed.
+    """``"45 of 90 units failed (SETTING on SHAPE, ...); first error: ..."``, or ``""`` when none failed.
 
     ``settings`` limits the count to those settings (default: every setting of ``frame``).
     """
