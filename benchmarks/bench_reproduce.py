@@ -9,7 +9,8 @@ Prints the stage seconds of ``OUT/reproduce.json`` (dataset, evaluate, report, c
 the per-unit seconds of ``OUT/results/results.csv`` summed per setting (CPU-bound work, summed
 over the workers, so with ``--jobs 2`` their total is about twice the evaluate wall time), and the
 peak resident memory of the whole process tree (the reproduce process and its workers, sampled
-every 0.2 s from ``/proc``).
+every 0.2 s from ``/proc``), and the load average before and after the cold run (keep a figure only
+when the machine was idle: nothing else running).
 
 ``--tree DIR`` (repeatable) runs the same command on other source trees in the same run, e.g. a
 worktree of the previous release, and prints each figure as a ratio against the first tree, so
@@ -58,10 +59,13 @@ def _tree_rss(pid: int) -> int:
     return total
 
 
-def run(tree: Path, args: argparse.Namespace, out: Path, run_cache: Path) -> dict:
-    """One ``reproduce`` run; returns its stage seconds, per-setting unit seconds and peak memory."""
+def run(tree: Path, args: argparse.Namespace, out: Path, run_cache: Path, doc: str | None = None) -> dict:
+    """One ``reproduce`` run (writing ``doc`` if given); returns its stage seconds, per-setting unit
+    seconds and peak memory."""
     cmd = [sys.executable, "-m", "shrecbench", "reproduce", "-o", str(out),
            "--jobs", str(args.jobs), "--no-renderings", "--no-progress"]
+    if doc:
+        cmd += ["--doc", doc]
     if args.data:
         cmd += ["--data", args.data]
     if args.nulls:
@@ -98,6 +102,12 @@ def run(tree: Path, args: argparse.Namespace, out: Path, run_cache: Path) -> dic
     return {"wall": wall, "stages": stages, "units": dict(units), "peak_gib": peak[0] / 2**30}
 
 
+def load_average() -> str:
+    """The 1, 5 and 15-minute load averages (a must-show timing counts only on an idle machine)."""
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f} on {os.cpu_count()} CPUs"
+
+
 def show(label: str, result: dict, base: dict | None, units: bool = True) -> None:
     def ratio(value: float, ref: float | None) -> str:
         return f"  ({value / ref:.2f}x)" if ref else ""
@@ -120,6 +130,7 @@ def main() -> None:
     parser.add_argument("--tree", action="append", default=[], help="another source tree to compare (repeatable)")
     parser.add_argument("--no-warm", action="store_true", help="only the cold run")
     parser.add_argument("--keep", help="keep the output directories under this folder")
+    parser.add_argument("--doc", help="the first tree's cold run also writes this results document (reproduce --doc)")
     args = parser.parse_args()
     trees = [ROOT] + [Path(t).resolve() for t in args.tree]
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench-reproduce-"))
@@ -131,7 +142,9 @@ def main() -> None:
             out, run_cache = work / f"tree{i}", work / f"tree{i}-run-cache"
             for folder in (out, out.with_name(out.name + "-warm"), run_cache):
                 shutil.rmtree(folder, ignore_errors=True)
-            cold = run(tree, args, out, run_cache)
+            print(f"before the cold run: {load_average()}", flush=True)
+            cold = run(tree, args, out, run_cache, args.doc if i == 0 else None)
+            print(f"after the cold run: {load_average()}")
             show(f"[{tree}] cold", cold, base_cold)
             base_cold = base_cold or cold
             if not args.no_warm:
