@@ -225,6 +225,12 @@ def test_a_hanging_unit_is_stopped_at_the_unit_timeout(tmp_path, plugin, sphere_
 
 # -- interrupted, then resumed -------------------------------------------------------------------------
 
+def default_sigint() -> None:
+    """In the child before exec: SIGINT at its default, as in a terminal, whatever this process
+    inherited (a shell starts background jobs with SIGINT ignored, and exec keeps that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.dask
 @pytest.mark.parametrize("how", ["ctrl-c", "sigterm"])
 def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame(tmp_path, plugin, how, sphere_dataset):
@@ -236,7 +242,8 @@ def test_an_interrupted_dask_run_leaves_no_process_and_resumes_to_the_same_frame
     # a session of its own, so that SIGINT to its process group is what Ctrl-C in a terminal sends
     process = subprocess.Popen([sys.executable, "-m", "shrecbench", "evaluate", "-d", ",".join(settings),
                                 "--data", str(data), "-o", str(out), "--plugin", "sbdaskplug", "--scheduler", "local:2"],
-                               env=env, stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
+                               env=env, stdout=subprocess.DEVNULL, stderr=log, start_new_session=True,
+                               preexec_fn=default_sigint)
     deadline = time.time() + 90
     while time.time() < deadline and len(list((out / "units").glob("*/*.json"))) < 3:
         assert process.poll() is None, (tmp_path / "stderr.txt").read_text()

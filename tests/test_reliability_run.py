@@ -169,7 +169,10 @@ def test_3_the_run_s_own_ctrl_c_still_stops_an_in_process_run(tmp_path, rogue, s
             f"             isolate=False, progress=False)\n"
             f"except Interrupted:\n"
             f"    sys.exit(42)\n")
-    process = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    # SIGINT at its default in the child, as in a terminal (a shell starts background jobs, such as a
+    # CI run, with SIGINT ignored, and the child would inherit that)
+    process = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     lock = tmp_path / "out" / "run.json"
     while not lock.exists() and time.monotonic() < deadline and process.poll() is None:
