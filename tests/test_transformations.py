@@ -355,3 +355,27 @@ def test_topology_welds_grow_with_the_strength_on_two_spheres_side_by_side():
     assert counts == [1, 2, 3, 4, 5]
     big = [transform("topology", _in_millimetres(mesh), s, seed=s, welds=1).info["welds"] for s in range(1, 6)]
     assert big == counts
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_compiled_weld_distance_test_matches_dijkstra_on_the_whole_graph(seed):
+    # independent reference: SciPy's full (untruncated) Dijkstra distances between every pair
+    from scipy.sparse.csgraph import dijkstra
+
+    from shrecbench.core.geometry.basic import adjacency_matrix
+
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(seed)
+    sphere = icosphere(3)
+    v = sphere.vertices * (1.0 + 0.2 * rng.standard_normal((sphere.n_vertices, 1)))
+    edges = unique_edges(sphere.faces)
+    graph = adjacency_matrix(v.shape[0], edges, np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1))
+    a = rng.integers(0, v.shape[0], 300)
+    b = rng.integers(0, v.shape[0], 300)
+    exact = dijkstra(graph, directed=False)[a, b]
+    threshold = exact * rng.choice([0.5, 0.999, 1.0, 1.001, 2.0], a.size)  # below, at and above the distance
+    expected = exact > threshold
+    got = kernels.farther_than(graph, a, b, threshold, vertices=v, backend="numba")
+    assert np.array_equal(got, expected)
+    assert np.array_equal(kernels.farther_than(graph, a, b, threshold, backend="scipy"), expected)
+    assert expected.any() and not expected.all()

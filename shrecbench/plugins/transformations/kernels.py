@@ -14,6 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
 
+from shrecbench.core import compiled_module
 from shrecbench.core.geometry.basic import adjacency_matrix, edge_face_counts, face_edges
 
 
@@ -293,15 +294,27 @@ def surface_distance_lower_bound(landmarks: np.ndarray, a: np.ndarray, b: np.nda
 
 
 def farther_than(weighted: sp.spmatrix, a: np.ndarray, b: np.ndarray, threshold: np.ndarray,
-                 lower_bound: np.ndarray | None = None) -> np.ndarray:
+                 lower_bound: np.ndarray | None = None, vertices: np.ndarray | None = None,
+                 backend: str = "auto") -> np.ndarray:
     """Whether the edge-path distance from ``a[i]`` to ``b[i]`` exceeds ``threshold[i]``, exactly.
 
     Pairs whose ``lower_bound`` already exceeds the threshold are certified without a search; the
-    rest by Dijkstra from ``a`` truncated at the threshold (chunks sorted by threshold, so each
-    search stops early).
+    rest by a search from ``a`` truncated at the threshold. Given the ``vertices`` whose Euclidean
+    edge lengths ``weighted`` holds and numba, one A* search per pair that stops at ``b`` and touches
+    only what it visits (:func:`.compiled.farther_than`); else (or ``backend="scipy"``) SciPy's
+    Dijkstra in chunks sorted by threshold. Both compute the distance as the same sums
+    ``d[u] + w`` of edge lengths (``benchmarks/bench_weld_pool.py`` compares their verdicts).
     """
     far = np.zeros(a.size, dtype=bool) if lower_bound is None else lower_bound > threshold
     todo = np.flatnonzero(~far)
+    compiled = compiled_module(f"{__package__}.compiled", backend) if vertices is not None else None
+    if compiled is not None:
+        graph = sp.csr_matrix(weighted)
+        far[todo] = compiled.farther_than(graph.indptr.astype(np.int64), graph.indices.astype(np.int64),
+                                          graph.data.astype(np.float64), np.ascontiguousarray(vertices, np.float64),
+                                          np.asarray(a, np.int64)[todo],
+                                          np.asarray(b, np.int64)[todo], np.asarray(threshold, np.float64)[todo])
+        return far
     todo = todo[np.argsort(threshold[todo], kind="stable")]
     for start in range(0, todo.size, DIJKSTRA_CHUNK):
         rows = todo[start:start + DIJKSTRA_CHUNK]
@@ -326,14 +339,14 @@ class WeldPool:
 
 
 def weld_pool(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, landmarks: np.ndarray, unit: float,
-              max_gap: float, min_ratio: float, min_distance: float) -> WeldPool:
+              max_gap: float, min_ratio: float, min_distance: float, backend: str = "auto") -> WeldPool:
     """All facing triangle pairs of the whole shape that qualify for a weld (see :class:`Topology`).
 
     The faces are at most ``max_gap * unit`` apart along the normal ray from the centroid, their
     corners at most that plus the longest edge of the two triangles, and each of the three corner
     pairs more than ``min_ratio`` times the largest corner gap and more than ``min_distance * unit``
     apart along the surface (edge-path distance on ``vertices``; the ``landmarks`` lower bound
-    certifies most pairs, a truncated Dijkstra the rest).
+    certifies most pairs, a truncated search the rest; ``backend`` as for :func:`farther_than`).
     """
     source, target, _ = weld_candidates(vertices, faces, max_gap * unit)
     pair = np.sort(np.stack([source, target], axis=1), axis=1)
@@ -349,7 +362,7 @@ def weld_pool(vertices: np.ndarray, faces: np.ndarray, edges: np.ndarray, landma
     a, b = corners[:, :, 0].T.ravel(), corners[:, :, 1].T.ravel()  # corner i of every weld, i = 0, 1, 2
     threshold = np.tile(np.maximum(min_ratio * gaps, min_distance * unit), 3)
     bound = surface_distance_lower_bound(landmarks, a, b) if landmarks.shape[0] and a.size else None
-    far = farther_than(weighted, a, b, threshold, bound)
+    far = farther_than(weighted, a, b, threshold, bound, vertices, backend)
     far = far.reshape(3, -1).all(axis=0)
     relative = np.round(gaps[far] / unit, 9)  # rounded, so that a rescaled mesh keeps exact ties tied
     order = np.argsort(relative, kind="stable")
