@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import scipy.linalg as la
 import scipy.sparse as sp
+import scipy.sparse.linalg as sla
 from scipy.sparse.csgraph import connected_components
 
 from shrecbench.core.geometry import laplacian, spectrum
@@ -94,6 +95,69 @@ def test_arpack_method_equals_dense_lapack(kind):
     ref_values, ref_vectors = dense_reference(stiffness, mass, 12)
     values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, 12, method="arpack")
     assert_same_pairs(values, vectors, ref_values, ref_vectors, mass)
+
+
+def eigsh_reference(stiffness: sp.spmatrix, mass: sp.spmatrix, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """scipy's ARPACK in shift-invert mode with its own SuperLU of ``S - sigma M``: no code of ours."""
+    values, vectors = sla.eigsh(sp.csc_matrix(stiffness), k, sp.csc_matrix(mass), sigma=-1e-2, tol=0,
+                                v0=np.ones(stiffness.shape[0]))
+    order = np.argsort(values)
+    return values[order], vectors[:, order]
+
+
+@pytest.mark.parametrize("factorization", ["auto", "cholesky"])
+@pytest.mark.parametrize("kind", ["cotangent", "fem"])
+def test_block_lanczos_equals_scipy_eigsh(kind, factorization):
+    """The default (``M`` kept times the newest blocks for the FEM mass, in-place BLAS updates,
+    CHOLMOD's simplicial factor when scikit-sparse is there) against ARPACK on two small meshes."""
+    for vertices, faces in (bumpy_sphere(3), bumpy_sphere(4, seed=11)):  # 642 and 2,562 vertices
+        stiffness, mass = operators(vertices, faces, kind)
+        k = 40
+        ref_values, ref_vectors = eigsh_reference(stiffness, mass, k)
+        stats: dict = {}
+        values, vectors = spectrum.laplacian_eigenpairs(
+            stiffness, mass, k, dense_below=0, stats=stats, factorization=factorization
+        )
+        assert stats["method"] == "block" and stats["restarts"] == 0
+        np.testing.assert_allclose(values, ref_values, rtol=0, atol=1e-11 * ref_values[-1])
+        cosines = np.abs(np.einsum("ij,ij->j", vectors, mass @ ref_vectors))
+        np.testing.assert_allclose(cosines, 1.0, atol=1e-8)
+
+
+def test_thick_restart_with_the_fem_mass_equals_scipy_eigsh():
+    """After a restart the local window holds the kept Ritz vectors, whose ``M`` products are not kept:
+    the path that multiplies by ``M`` again must give ARPACK's pairs too."""
+    stiffness, mass = operators(*bumpy_sphere(3), "fem")
+    k = 30
+    ref_values, ref_vectors = eigsh_reference(stiffness, mass, k)
+    stats: dict = {}
+    values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, k, dense_below=0, max_basis=56, stats=stats)
+    assert stats["restarts"] > 0
+    np.testing.assert_allclose(values, ref_values, rtol=0, atol=1e-10 * ref_values[-1])
+    cosines = np.abs(np.einsum("ij,ij->j", vectors, mass @ ref_vectors))
+    np.testing.assert_allclose(cosines, 1.0, atol=1e-7)
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_op_of_inner_gives_the_iteration_of_op(weighted):
+    """``block_lanczos`` with ``op_of_inner`` (``op`` from ``B x``) returns the pairs of the plain ``op``."""
+    n, b, k = 300, 8, 12
+    spectrum_values = 1.0 / (1.0 + np.arange(n)) ** 1.5
+    weights = np.linspace(1.0, 2.0, n) if weighted else np.ones(n)
+
+    def op(x):  # B-self-adjoint: B^-1 (diagonal) times a symmetric matrix
+        return spectrum_values[:, None] * x
+
+    def op_of_inner(bx):
+        return spectrum_values[:, None] * (bx / weights[:, None])
+
+    inner = (lambda x: weights[:, None] * x) if weighted else None
+    locked = np.zeros((n, 0))
+    plain, _, _ = spectrum.block_lanczos(op, inner, locked, k, b, 96, 1e-10, np.random.default_rng(0))
+    fast, _, _ = spectrum.block_lanczos(op, inner, locked, k, b, 96, 1e-10, np.random.default_rng(0),
+                                        op_of_inner=op_of_inner)
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->j", plain, weights[:, None] * fast)), 1.0, atol=1e-9)
+    np.testing.assert_allclose(op(fast), fast * spectrum_values[:k], atol=1e-10)
 
 
 @pytest.mark.parametrize("kind", ["cotangent", "fem"])
@@ -205,7 +269,9 @@ def test_bad_requests_are_refused_with_the_reason():
         spectrum.laplacian_eigenpairs(stiffness, mass, 5, method="magic")
 
 
-@pytest.mark.parametrize("factorization", ["cholesky", "superlu", pytest.param("cholmod", marks=needs_cholmod)])
+@pytest.mark.parametrize("factorization", [
+    "cholesky", "superlu", pytest.param("cholmod", marks=needs_cholmod), pytest.param("simplicial", marks=needs_cholmod),
+])
 @pytest.mark.parametrize("kind", ["cotangent", "fem", "meshlp-fast-marching"])
 def test_each_factorization_equals_dense_lapack(kind, factorization):
     vertices, faces = bumpy_sphere(3)
@@ -243,7 +309,7 @@ def test_dense_rowed_operators_default_to_superlu_and_power_one_with_the_same_pa
     sparse_stats: dict = {}
     spectrum.laplacian_eigenpairs(*operators(vertices, faces, "cotangent"), k, dense_below=0, stats=sparse_stats)
     assert not spectrum.dense_rowed(operators(vertices, faces, "cotangent")[0])
-    assert (sparse_stats["factorization"], sparse_stats["power"]) == ("cholesky", spectrum.POWER)
+    assert (sparse_stats["factorization"], sparse_stats["power"]) == ("cholesky", spectrum.POWER)  # no scikit-sparse
 
 
 def test_superlu_factor_solves_like_numpy():
@@ -264,14 +330,15 @@ def test_superlu_factor_solves_like_numpy():
         spectrum.laplacian_eigenpairs(matrix, sp.identity(n), 5, factorization="magic")
 
 
-def test_cholmod_solves_like_numpy():
+@pytest.mark.parametrize("name", ["cholmod", "simplicial"])
+def test_cholmod_solves_like_numpy(name):
     pytest.importorskip("sksparse.cholmod")
     rng = np.random.default_rng(3)
     n = 60
     basis = sp.random(n, n, density=0.1, random_state=4) + sp.identity(n)
     matrix = sp.csr_matrix(basis @ basis.T + 0.1 * sp.identity(n))  # SPD
-    factor = spectrum.shifted_factor(matrix, "cholmod")
-    assert isinstance(factor, spectrum.ShiftedCholmod) and factor.name == "cholmod"
+    factor = spectrum.shifted_factor(matrix, name)
+    assert isinstance(factor, spectrum.ShiftedCholmod) and factor.name == name
     rhs = rng.standard_normal((n, 5))
     dense = matrix.toarray()
     np.testing.assert_allclose(factor.solve(rhs), np.linalg.solve(dense, rhs), rtol=1e-10, atol=1e-12)
@@ -282,18 +349,18 @@ def test_cholmod_solves_like_numpy():
 @needs_cholmod
 @pytest.mark.parametrize("kind", ["cotangent", "fem", "meshlp-fast-marching"])
 def test_cholmod_gives_the_pairs_of_the_default_without_it(kind):
-    """``cholmod`` (the default for MeshLP with scikit-sparse) gives the pairs of the factorization the
-    same operator takes without scikit-sparse (SuperLU for MeshLP, cholespy for the others), same power."""
+    """``cholmod`` (the default for MeshLP with scikit-sparse) and ``simplicial`` (the default for the
+    others with it) give the pairs of the factorization the same operator takes without scikit-sparse
+    (SuperLU for MeshLP, cholespy for the others), same power."""
     vertices, faces = bumpy_sphere(3)
     stiffness, mass = operators(vertices, faces, kind)
     fallback = "superlu" if spectrum.dense_rowed(stiffness) else "cholesky"
     k = 24
     stats: dict = {}
-    values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, k, dense_below=0, stats=stats,
-                                                    factorization="cholmod")
     default: dict = {}
-    spectrum.laplacian_eigenpairs(stiffness, mass, k, dense_below=0, stats=default)
-    assert default["factorization"] == ("cholmod" if kind.startswith("meshlp") else "cholesky")
+    values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, k, dense_below=0, stats=default)
+    assert default["factorization"] == ("cholmod" if kind.startswith("meshlp") else "simplicial")
+    spectrum.laplacian_eigenpairs(stiffness, mass, k, dense_below=0, stats=stats, factorization="cholmod")
     old_stats: dict = {}
     old_values, old_vectors = spectrum.laplacian_eigenpairs(
         stiffness, mass, k, dense_below=0, factorization=fallback, stats=old_stats
@@ -312,8 +379,9 @@ def test_cholmod_missing_is_an_error_when_named_and_a_fallback_under_auto(monkey
     monkeypatch.setitem(sys.modules, "sksparse.cholmod", None)
     try:
         assert not spectrum.cholmod_available()
-        with pytest.raises(ImportError, match="needs scikit-sparse"):
-            spectrum.shifted_factor(matrix, "cholmod")
+        for name in ("cholmod", "simplicial"):
+            with pytest.raises(ImportError, match=f"'{name}' needs scikit-sparse"):
+                spectrum.shifted_factor(matrix, name)
         assert spectrum.resolve_factorization(matrix) == "cholesky"
         dense_rowed = sp.csr_matrix(np.ones((n, n)) + n * np.eye(n))
         assert spectrum.resolve_factorization(dense_rowed) == "superlu"

@@ -39,6 +39,7 @@ import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+from scipy.linalg.blas import dgemm
 from scipy.sparse.csgraph import connected_components
 
 START_VECTOR_SEED = 20100301
@@ -60,17 +61,19 @@ TOLERANCE = 1e-9
 DENSE_BELOW = 1000
 """Operators with fewer rows than this are solved densely by LAPACK."""
 
-FACTORIZATIONS = ("auto", "cholmod", "cholesky", "superlu")
+FACTORIZATIONS = ("auto", "cholmod", "simplicial", "cholesky", "superlu")
 """Sparse factorizations of the shifted matrix: ``cholmod`` (CHOLMOD of the system's SuiteSparse
 through scikit-sparse, its supernodal factor on the system's optimized BLAS; an ``ImportError``
-without scikit-sparse), ``cholesky`` (cholespy's CHOLMOD, whose wheel bundles the reference BLAS),
+without scikit-sparse), ``simplicial`` (the same CHOLMOD forced to its simplicial ``L D L^T``:
+the fastest on the 7-entries-a-row cotangent and FEM operators, whose supernodes are too small
+for BLAS to pay), ``cholesky`` (cholespy's CHOLMOD, whose wheel bundles the reference BLAS),
 ``superlu`` (scipy's SuperLU with symmetric-mode minimum degree and no pivoting, i.e. ``L D L^T``
 of the SPD matrix: faster than cholespy to factor a matrix with many entries a row, slower to
 solve with) or ``auto``: for a dense-rowed operator (:data:`DENSE_ROWS_ABOVE`) ``cholmod`` when
-scikit-sparse can be imported (:func:`cholmod_available`), else ``superlu``; ``cholesky`` for the
-others (on the 7-entries-a-row cotangent and FEM operators the factor is a small part of the
-eigensolve and CHOLMOD's solves were no faster). All are exact to round-off; see
-``docs/spectrum.md`` and ``docs/performance.md``."""
+scikit-sparse can be imported (:func:`cholmod_available`), else ``superlu``; for the others
+``simplicial`` when scikit-sparse can be imported, else ``cholesky`` (cholespy factors a
+cotangent matrix about 3x slower and solves with it about as fast). All are exact to round-off;
+see ``docs/spectrum.md`` and ``docs/performance.md``."""
 
 DENSE_ROWS_ABOVE = 50
 """Operators with more stored entries a row than this (MeshLP: 180-220; cotangent, FEM: 7) are
@@ -121,18 +124,19 @@ class ShiftedCholmod:
     """
 
     name = "cholmod"
+    mode = "auto"
 
     def __init__(self, matrix: sp.spmatrix):
         try:
             from sksparse.cholmod import cholesky
         except ImportError as exc:
             raise ImportError(
-                "factorization 'cholmod' needs scikit-sparse built against the system SuiteSparse "
+                f"factorization {self.name!r} needs scikit-sparse built against the system SuiteSparse "
                 f"(apt-get install libsuitesparse-dev; pip install 'scikit-sparse<0.5'): {exc}"
             ) from None
         start = time.perf_counter()
         self.n = matrix.shape[0]
-        self._factor = cholesky(sp.csc_matrix(matrix, dtype=np.float64))
+        self._factor = cholesky(sp.csc_matrix(matrix, dtype=np.float64), mode=self.mode)
         self.factor_seconds = time.perf_counter() - start
         self.solves = 0
         self.solve_seconds = 0.0
@@ -147,6 +151,13 @@ class ShiftedCholmod:
 
     def as_operator(self) -> sla.LinearOperator:
         return sla.LinearOperator((self.n, self.n), matvec=self.solve, matmat=self.solve, dtype=np.float64)
+
+
+class ShiftedSimplicial(ShiftedCholmod):
+    """:class:`ShiftedCholmod` forced to CHOLMOD's simplicial ``L D L^T`` (no supernodes, no BLAS in the factor)."""
+
+    name = "simplicial"
+    mode = "simplicial"
 
 
 class ShiftedCholesky:
@@ -216,7 +227,9 @@ def dense_rowed(matrix: sp.spmatrix) -> bool:
 
 
 Factor = ShiftedCholmod | ShiftedCholesky | ShiftedSuperLU
-_FACTORS: dict[str, type[Factor]] = {"cholmod": ShiftedCholmod, "cholesky": ShiftedCholesky, "superlu": ShiftedSuperLU}
+_FACTORS: dict[str, type[Factor]] = {
+    "cholmod": ShiftedCholmod, "simplicial": ShiftedSimplicial, "cholesky": ShiftedCholesky, "superlu": ShiftedSuperLU,
+}
 
 
 def resolve_factorization(matrix: sp.spmatrix, factorization: str = "auto") -> str:
@@ -226,7 +239,7 @@ def resolve_factorization(matrix: sp.spmatrix, factorization: str = "auto") -> s
     if factorization != "auto":
         return factorization
     if not dense_rowed(matrix):
-        return "cholesky"
+        return "simplicial" if cholmod_available() else "cholesky"
     return "cholmod" if cholmod_available() else "superlu"
 
 
@@ -422,7 +435,7 @@ def _block(
                     x = factor.solve(x)
                 return x
 
-            inner = None
+            inner = op_of_inner = None
             if start_block is not None:  # the iteration's vectors are M^1/2 times the eigenvectors
                 start_block = start_block / inv_sqrt[:, None]
         else:
@@ -430,7 +443,11 @@ def _block(
             locked = null
 
             def op(x: np.ndarray) -> np.ndarray:
-                for _ in range(p):
+                return op_of_inner(mass @ x)
+
+            def op_of_inner(mx: np.ndarray) -> np.ndarray:
+                x = factor.solve(mx)
+                for _ in range(p - 1):
                     x = factor.solve(mass @ x)
                 return x
 
@@ -439,7 +456,9 @@ def _block(
 
         rng = np.random.default_rng(START_VECTOR_SEED)
         start = time.perf_counter()
-        ritz, restarts, basis = block_lanczos(op, inner, locked, wanted, b, max_basis, tol, rng, start_block)
+        ritz, restarts, basis = block_lanczos(
+            op, inner, locked, wanted, b, max_basis, tol, rng, start_block, op_of_inner=op_of_inner
+        )
         lanczos = time.perf_counter() - start
         info.update(
             basis=basis, restarts=restarts, solves=factor.solves, max_basis=max_basis,
@@ -466,6 +485,8 @@ def block_lanczos(
     tol: float,
     rng: np.random.Generator,
     start: np.ndarray | None = None,
+    *,
+    op_of_inner: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, int, int]:
     """The ``k`` eigenvectors of largest eigenvalue of a ``B``-self-adjoint ``op``, ``B``-orthonormal.
 
@@ -474,34 +495,47 @@ def block_lanczos(
     last two blocks, then one against the whole basis), thick restart once the basis reaches
     ``max_basis`` columns. A pair is converged when its residual is at most ``tol`` times its
     Ritz value. ``start`` ``(n, b)`` is the start block (default: ``rng``'s standard normal draws).
-    Returns ``(vectors (n, k), restarts, basis columns at the end)``.
+    ``op_of_inner``, if given, computes ``op(x)`` from ``B x`` (``(S - sigma M)^-1 M x`` needs only
+    ``M x``): the iteration keeps ``B`` times its newest blocks, so each step multiplies by ``B``
+    3 times fewer. Returns ``(vectors (n, k), restarts, basis columns at the end)``.
     """
     n, c = locked.shape
-    bmul = (lambda x: x) if inner is None else inner
     basis = np.empty((n, c + max_basis), order="F")
     basis[:, :c] = locked
     t = np.zeros((max_basis, max_basis))
     first = rng.standard_normal((n, b)) if start is None else start
-    q, _, _ = _orthonormalize(first, inner, basis[:, :c], rng, passes=2)
+    q, _, _, b_new = _orthonormalize(first, inner, basis[:, :c], rng, passes=2)
     basis[:, c:c + b] = q
+    b_prev: np.ndarray | None = None  # B times the block before the newest, while the local window is those two
     cur, local_lo, restarts = b, 0, 0
     while True:
         blk = slice(cur - b, cur)
-        w = op(basis[:, c + cur - b:c + cur])
-        scale = float(np.sqrt(np.max(np.einsum("ij,ij->j", w, bmul(w)))))
+        newest = basis[:, c + cur - b:c + cur]
+        w = np.array(op_of_inner(b_new) if op_of_inner is not None else op(newest), dtype=np.float64, order="F")
+        bw = w if inner is None else np.asfortranarray(inner(w))
+        scale = float(np.sqrt(np.max(np.einsum("ij,ij->j", w, bw))))
         local = basis[:, c + local_lo:c + cur]
-        h_local = local.T @ bmul(w)
-        w -= local @ h_local
+        h_local = local.T @ bw
+        w = _subtract_product(w, local, h_local)
+        if inner is None:
+            bw = w
+        else:
+            if local_lo == cur - b:  # the window is the newest block
+                bw = _subtract_product(bw, b_new, h_local)
+            elif local_lo == cur - 2 * b and b_prev is not None:
+                bw = _subtract_product(_subtract_product(bw, b_prev, h_local[:b]), b_new, h_local[b:])
+            else:  # after a restart the window holds the kept Ritz vectors
+                bw = np.asfortranarray(inner(w))
         full = basis[:, :c + cur]
-        h = full.T @ bmul(w)
-        w -= full @ h
+        h = dgemm(1.0, full, bw, trans_a=1)
+        w = _subtract_product(w, full, h)
         h = h[c:]
         h[local_lo:cur] += h_local
         t[:cur, blk] = h
         t[blk, :cur] = h.T
         t[blk, blk] = 0.5 * (h[blk] + h[blk].T)
         with _one_blas_thread():
-            q, r, rank = _orthonormalize(w, inner, basis[:, :c + cur], rng, scale=scale)
+            q, r, rank, bq = _orthonormalize(w, inner, basis[:, :c + cur], rng, scale=scale)
         restart = cur + b > max_basis
         if cur >= k or restart:
             with _one_blas_thread():
@@ -528,6 +562,7 @@ def block_lanczos(
             t[keep:keep + b, :keep] = coupling
             t[:keep, keep:keep + b] = coupling.T
             cur, local_lo = keep + b, 0
+            b_prev, b_new = None, bq
             restarts += 1
             continue
         basis[:, c + cur:c + cur + b] = q
@@ -535,6 +570,12 @@ def block_lanczos(
         t[blk, cur:cur + b] = r.T
         local_lo = cur - b
         cur += b
+        b_prev, b_new = b_new, bq
+
+
+def _subtract_product(w: np.ndarray, a: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``w - a @ h``, in place when ``w`` is Fortran-ordered float64 (one BLAS ``dgemm``, no temporary)."""
+    return dgemm(-1.0, a, h, 1.0, w, overwrite_c=1)
 
 
 def _orthonormalize(
@@ -544,28 +585,32 @@ def _orthonormalize(
     rng: np.random.Generator,
     scale: float | None = None,
     passes: int = 0,
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """``w = q r`` with ``q`` ``B``-orthonormal, for ``w`` already ``B``-orthogonal to ``basis``; and the rank.
+) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """``w = q r`` with ``q`` ``B``-orthonormal, for ``w`` already ``B``-orthogonal to ``basis``; the rank; ``B q``.
 
     Well-conditioned blocks (the rule) take Cholesky QR twice. Otherwise ``w`` is orthogonalized
     against ``basis`` once more and factored rank-revealingly; its directions below
     ``_RANK_EPS * scale`` (an invariant subspace was found) are replaced by random ones orthogonal
     to ``basis`` and get zero rows in ``r``. ``passes`` first orthogonalizes ``w`` against
-    ``basis`` that many times.
+    ``basis`` that many times. ``B q`` is ``q`` itself when ``inner`` is ``None``.
     """
     bmul = (lambda x: x) if inner is None else inner
     for _ in range(passes):
         w = w - basis @ (basis.T @ bmul(w))
     b = w.shape[1]
-    gram = w.T @ bmul(w)
+    bw = bmul(w)
+    gram = w.T @ bw
     d = np.linalg.eigvalsh(gram)
     if scale is None:
         scale = float(np.sqrt(d[-1]))
     if d[0] > max(_CHOLQR_RCOND * d[-1], (_RANK_EPS * scale) ** 2):  # condition below 1e5: CholQR2 is exact
         r = la.cholesky(gram)  # upper: w.T B w = r.T r
         q = w @ la.solve_triangular(r, np.eye(b))
-        again = la.cholesky(q.T @ bmul(q))
-        return q @ la.solve_triangular(again, np.eye(b)), again @ r, b
+        bq = bmul(q)
+        again = la.cholesky(q.T @ bq)
+        fix = la.solve_triangular(again, np.eye(b))
+        q = q @ fix
+        return q, again @ r, b, (q if inner is None else bq @ fix)
     w = w - basis @ (basis.T @ bmul(w))
     if inner is None:
         q, rr, piv = la.qr(w, mode="economic", pivoting=True)
@@ -591,8 +636,7 @@ def _orthonormalize(
         for _ in range(2):
             fill -= done @ (done.T @ bmul(fill))
         q[:, rank:] = _orthonormalize(fill, inner, done, rng)[0]
-    return q, r, rank
-
+    return q, r, rank, bmul(q)
 
 
 START_SPECTRA = ("cold", "cotangent")
