@@ -28,13 +28,26 @@ scikit-sparse) as the factorization of the shifted matrix, alternating, medians 
 with the factor's own seconds, the largest relative difference of the first 20 and of all 99
 nonzero eigenvalues, and the DHK1/DHK2 descriptor differences (``--shapes`` and ``--transformed``
 can be given empty to run only these rows).
+
+``--versus SHAPE ...`` (issue 20, the solver's implementation) times DHK1's and DHK2's spectra with
+the current ``laplacian_eigenpairs`` against the one at git revision ``--baseline-rev`` (default:
+the commit before the change, read with ``git show`` and run in the same process), alternating
+the order over ``--repeats`` rounds, in CPU seconds; ``--cholespy`` adds the current code with
+``factorization="cholesky"`` (the previous factorization) to split the gain between the
+iteration and the factorization. Per shape and spectrum it prints the medians, the ratio of the
+medians, the Lanczos basis, the largest relative difference of the 99 nonzero eigenvalues, the
+largest residual ``|OP^2 x - rho x|_M / rho`` of each solver's pairs (both must be at most 1e-9),
+and the DHK1 and DHK3 (cotangent) or DHK2 (FEM) descriptor differences relative to the largest
+value; at the end, the median and range of the ratios over the shapes.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +62,8 @@ TOSCA = Path(os.environ.get("SHRECBENCH_TOSCA", Path(__file__).resolve().parents
 SHAPES = ("cat0", "cat1", "michael1", "michael2", "victoria0", "victoria1")
 TRANSFORMED = ("cat0.noise.3", "cat0.sampling.3", "michael1.holes.3", "victoria0.localscale.3")
 SEED = 20100301
+BASELINE_REV = "0fedc381ab4da0908233adb927016f3715b24fca"
+"""The solver before the in-place, fewer-``M``-products iteration and the simplicial CHOLMOD default."""
 
 
 def load(name: str):  # type: ignore[no-untyped-def]
@@ -224,6 +239,73 @@ def factorization_row(name: str, repeats: int, baseline: str, candidate: str) ->
         )
 
 
+def baseline_spectrum(rev: str) -> types.ModuleType:
+    """``shrecbench/core/geometry/spectrum.py`` at git revision ``rev`` as a module (it imports only numpy/scipy)."""
+    root = Path(__file__).resolve().parents[1]
+    source = subprocess.run(["git", "-C", str(root), "show", f"{rev}:shrecbench/core/geometry/spectrum.py"],
+                            capture_output=True, text=True, check=True).stdout
+    module = types.ModuleType(f"spectrum_{rev[:7]}")
+    exec(compile(source, f"{rev[:7]}:spectrum.py", "exec"), module.__dict__)
+    return module
+
+
+class _GivenSpectrum:
+    """A shape context whose ``eigenpairs`` is a given spectrum (to run a descriptor's own ``describe`` on it)."""
+
+    def __init__(self, ctx: ShapeContext, values: np.ndarray, vectors: np.ndarray):
+        self._ctx, self._spec = ctx, types.SimpleNamespace(values=values, vectors=vectors)
+
+    def eigenpairs(self, *args, **kwargs):  # type: ignore[no-untyped-def]
+        return self._spec
+
+    def __getattr__(self, name: str):  # type: ignore[no-untyped-def]
+        return getattr(self._ctx, name)
+
+
+def describe(ctx: ShapeContext, name: str, values: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """The setting's descriptor of every vertex, by its own ``describe``, from a given spectrum."""
+    method = default_registry().create("descriptor", name)
+    return method.describe(ctx.mesh, _GivenSpectrum(ctx, values, vectors), None)
+
+
+def versus_row(name: str, repeats: int, old: types.ModuleType, cholespy: bool) -> dict[str, float]:
+    """DHK1's and DHK2's spectra, the current solver against ``old``'s, alternating; returns the ratios."""
+    mesh = load(name)
+    ctx = ShapeContext(mesh)
+    v, f = mesh.vertices, mesh.faces
+    stiffness = laplacian.cotangent_stiffness(v, f)
+    ways = {"old": (old.laplacian_eigenpairs, {}), "new": (spectrum.laplacian_eigenpairs, {})}
+    if cholespy:
+        ways["new-cholespy"] = (spectrum.laplacian_eigenpairs, {"factorization": "cholesky"})
+    ratios = {}
+    for kind, mass, settings in (("cotangent", laplacian.lumped_mass(v, f), ("DHK1", "DHK3")),
+                                 ("fem", laplacian.fem_mass(v, f), ("DHK2",))):
+        seconds: dict[str, list[float]] = {way: [] for way in ways}
+        out, stats = {}, {way: {} for way in ways}
+        names = list(ways)
+        for round_ in range(repeats):
+            for way in (names if round_ % 2 == 0 else names[::-1]):
+                call, extra = ways[way]
+                took, out[way] = timed(call, stiffness, mass, 100, stats=stats[way], **extra)
+                seconds[way].append(took)
+        base = out["old"]
+        ref = {setting: describe(ctx, setting, *base) for setting in settings}
+        med = {way: float(np.median(seconds[way])) for way in ways}
+        ratios[kind] = med["new"] / med["old"]
+        parts = [f"{name:24s} {mesh.n_vertices:6d} {kind:9s} old {med['old']:5.2f} s (basis {stats['old']['basis']}, "
+                 f"{stats['old']['factorization']})  residual {residuals(stiffness, mass, *base).max():.1e}"]
+        for way in names[1:]:
+            got = out[way]
+            descriptors = " ".join(f"{s} {relative(describe(ctx, s, *got), ref[s]):.1e}" for s in settings)
+            parts.append(
+                f"{'':24s} {'':6s} {way:14s} {med[way]:5.2f} s (basis {stats[way]['basis']}, {stats[way]['factorization']}) "
+                f"ratio {med[way] / med['old']:.3f}  eigenvalues {eigen_difference(got[0], base[0]):.1e}  residual "
+                f"{residuals(stiffness, mass, *got).max():.1e}  {descriptors}"
+            )
+        print("\n".join(parts), flush=True)
+    return ratios
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--shapes", nargs="*", default=list(SHAPES))
@@ -235,6 +317,10 @@ def main() -> None:
                         help="shapes for DHK1/DHK2's spectra with --baseline against --candidate factorization")
     parser.add_argument("--baseline", default="cholesky", choices=[f for f in spectrum.FACTORIZATIONS if f != "auto"])
     parser.add_argument("--candidate", default="cholmod", choices=[f for f in spectrum.FACTORIZATIONS if f != "auto"])
+    parser.add_argument("--versus", nargs="*", default=None,
+                        help="shapes for DHK1/DHK2's spectra, the current solver against --baseline-rev's")
+    parser.add_argument("--baseline-rev", default=BASELINE_REV)
+    parser.add_argument("--cholespy", action="store_true", help="with --versus: also the current code on cholespy")
     args = parser.parse_args()
     print(f"load average at start: {os.getloadavg()}")
     for name in [*args.shapes, *args.transformed]:
@@ -245,6 +331,13 @@ def main() -> None:
         truncation_row(name, args.repeats)
     for name in args.factorizations or []:
         factorization_row(name, args.repeats, args.baseline, args.candidate)
+    if args.versus:
+        old = baseline_spectrum(args.baseline_rev)
+        ratios = [versus_row(name, args.repeats, old, args.cholespy) for name in args.versus]
+        for kind in ("cotangent", "fem"):
+            values = np.array([r[kind] for r in ratios])
+            print(f"{kind}: new / old median {np.median(values):.3f} (range {values.min():.3f}-{values.max():.3f}) "
+                  f"over {values.size} shapes")
     print(f"load average at end: {os.getloadavg()}")
 
 

@@ -511,7 +511,9 @@ def block_lanczos(
     while True:
         blk = slice(cur - b, cur)
         newest = basis[:, c + cur - b:c + cur]
-        w = np.array(op_of_inner(b_new) if op_of_inner is not None else op(newest), dtype=np.float64, order="F")
+        w = np.asfortranarray(op_of_inner(b_new) if op_of_inner is not None else op(newest), dtype=np.float64)
+        if np.may_share_memory(w, basis):  # updated in place below
+            w = w.copy(order="F")
         bw = w if inner is None else np.asfortranarray(inner(w))
         scale = float(np.sqrt(np.max(np.einsum("ij,ij->j", w, bw))))
         local = basis[:, c + local_lo:c + cur]
