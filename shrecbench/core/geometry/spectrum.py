@@ -3,8 +3,9 @@
 The default method is a block Lanczos iteration on the shift-inverted operator
 ``OP = (S - sigma M)^-1 M`` raised to a small power ``p``, with the shifted matrix factored once
 by a sparse Cholesky and every block of right-hand sides solved in one call. The factorization
-(:data:`FACTORIZATIONS`) is cholespy's CHOLMOD, or for dense-rowed operators CHOLMOD on the
-system's BLAS (scikit-sparse, an optional acceleration) when it can be imported, else SciPy's SuperLU. Why not
+(:data:`FACTORIZATIONS`) is the system's CHOLMOD through scikit-sparse (an optional acceleration)
+when it can be imported: simplicial for the sparse-rowed operators, supernodal on the system's
+BLAS for dense-rowed ones; without it cholespy's CHOLMOD, or SciPy's SuperLU for dense-rowed ones. Why not
 ARPACK: on a 50,000-vertex mesh ARPACK's single-vector Lanczos spends most of its time
 re-orthogonalizing each new vector against its whole basis with matrix-vector products, which
 are bound by memory bandwidth; a block of ``b`` vectors does that work with matrix-matrix
