@@ -11,6 +11,7 @@ import pytest
 
 from shrecbench.core import Correspondence, Mesh, MethodOutput, ShapeContext, ShapePair, default_registry
 from shrecbench.plugins.metrics import kernels
+from shrecbench.plugins.metrics import voronoi_kernels as vk
 from shrecbench.plugins.metrics.keys import GeodesicDiameter, NearestFeature
 from shrecbench.testing import grid_plane, icosphere
 
@@ -286,7 +287,7 @@ def test_separated_batches_keep_balls_apart():
     rng = np.random.default_rng(2)
     positions = rng.uniform(0, 100, size=(300, 3))
     radii = rng.uniform(1, 6, size=300)
-    batches = kernels._separated_batches(positions, radii)
+    batches = vk._separated_batches(positions, radii)
     assert sorted(np.concatenate(batches).tolist()) == list(range(300))
     assert len(batches) < 100  # groups, not one run per source
     for batch in batches:

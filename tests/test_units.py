@@ -289,21 +289,29 @@ def test_the_report_states_r_in_tosca_units_and_in_each_null_shapes_units():
 
 
 @pytest.mark.parametrize("scale", [1.0, 1e-7, 1e5])
-def test_nearest_feature_labels_do_not_depend_on_the_units(scale):
-    """Sources at 0 and 2 on a line, a vertex at 1.001: the nearest is the second source at every
-    scale (ties are judged relative to the shape's length unit, not to one mesh unit)."""
+@pytest.mark.parametrize("scheme", ["regions", "batched"])
+def test_nearest_feature_labels_do_not_depend_on_the_units(scale, scheme):
+    """Sources at 0 and 2 on a flat strip, a vertex at 1.001: the nearest is the second source at
+    every scale (ties are judged relative to the shape's length unit, not to one mesh unit)."""
     import scipy.sparse as sp
 
-    from shrecbench.plugins.metrics import kernels
+    from shrecbench.plugins.metrics import voronoi_kernels as vk
 
     x = np.array([0.0, 1.001, 2.0]) * scale
-    positions = np.column_stack([x, np.zeros(3), np.zeros(3)])
-    graph = sp.csr_matrix((np.diff(x), (np.array([0, 1]), np.array([1, 2]))), shape=(3, 3))
+    positions = np.column_stack([np.tile(x, 2), np.repeat([0.0, scale], 3), np.zeros(6)])  # a 2 x 3 strip
+    faces = np.array([[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]])
     sources = np.array([0, 2])
 
-    def exact(src, max_distance=None):
-        d = np.abs(x[:, None] - x[np.asarray(src)][None]).min(axis=1)
+    def euclid(points, src, max_distance=None):  # flat and convex: geodesic = straight line
+        d = np.linalg.norm(points[:, None] - points[np.asarray(src)][None], axis=2).min(axis=1)
         return np.where(d <= (np.inf if max_distance is None else max_distance), d, np.inf)
 
-    labels = kernels.nearest_source_labels(positions, sources, exact(sources), graph, exact, length_scale=scale)
-    assert labels.tolist() == [0, 1, 1]
+    if scheme == "regions":
+        labels = vk.nearest_source_labels(positions, faces, sources, euclid(positions, sources),
+                                          lambda v, f, src, r: euclid(v, src, r), length_scale=scale)
+    else:
+        i, j = np.array([0, 1, 3, 4, 0, 1, 2, 0, 1]), np.array([1, 2, 4, 5, 3, 4, 5, 4, 5])
+        graph = sp.csr_matrix((np.linalg.norm(positions[i] - positions[j], axis=1), (i, j)), shape=(6, 6))
+        labels = vk.nearest_source_labels_batched(positions, sources, euclid(positions, sources), graph,
+                                                  lambda src, r: euclid(positions, src, r), length_scale=scale)
+    assert labels[:3].tolist() == [0, 1, 1]

@@ -14,12 +14,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from shrecbench.core import Adjacency, ArrayKey, Key, ShapeContext
-from shrecbench.core.geometry import basic
 from shrecbench.core.geometry.geodesic import exact_geodesic_distance
 
 from . import correspondence_kernels as ck
 from . import kernels
 from . import matching_kernels as mk
+from . import voronoi_kernels as vk
 
 
 @dataclass(frozen=True)
@@ -31,13 +31,8 @@ class NearestFeature(ArrayKey):
 
     def compute(self, ctx: ShapeContext) -> np.ndarray:
         sources = np.asarray(self.sources, dtype=np.int64)
-        distance = ctx.geodesic_distance(sources)
-        graph = basic.adjacency_matrix(ctx.mesh.n_vertices, ctx.edges, ctx.edge_lengths)
-        index = kernels.nearest_source_labels(
-            ctx.mesh.vertices, sources, distance, graph,
-            lambda src, radius: ctx.geodesic_distance(src, radius, memo=False),
-            length_scale=ctx.length_unit,
-        )
+        index = vk.nearest_source_labels(ctx.mesh.vertices, ctx.mesh.faces, sources, ctx.geodesic_distance(sources),
+                                         exact_geodesic_distance, length_scale=ctx.length_unit)
         return np.where(index >= 0, sources[np.maximum(index, 0)], -1)
 
 
