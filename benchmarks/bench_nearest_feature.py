@@ -16,11 +16,14 @@ candidates, one truncated run per source of an ambiguous vertex on that source's
 region). CPU seconds (``process_time``), as ratios measured in the same run; the labels of the
 two are compared vertex by vertex (``differ`` must be 0). ``runs`` and ``run vertices`` count the
 exact solver's calls of the after scheme and the vertices of the meshes they were given.
+``--profile N`` prints the ``N`` costliest functions of each scheme (cProfile, CPU clock).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import pstats
 import time
 from pathlib import Path
 
@@ -69,11 +72,22 @@ class CountingSolver:
         return exact_geodesic_distance(vertices, faces, sources, radius)
 
 
+PROFILE = 0  # functions to print per profiled call (--profile)
+
+
 def cpu_seconds(function, *args, **kwargs):  # noqa: ANN001, ANN201 - a timing wrapper
-    """``function(*args, **kwargs)`` and the CPU seconds it took."""
+    """``function(*args, **kwargs)`` and the CPU seconds it took (profiled when ``PROFILE``)."""
+    profile = cProfile.Profile(time.process_time) if PROFILE else None
     start = time.process_time()
+    if profile is not None:
+        profile.enable()
     value = function(*args, **kwargs)
-    return value, time.process_time() - start
+    seconds = time.process_time() - start
+    if profile is not None:
+        profile.disable()
+        print(f"-- {function.__name__}: {seconds:.2f} CPU s")
+        pstats.Stats(profile).sort_stats("tottime").print_stats(PROFILE)
+    return value, seconds
 
 
 def compare(mesh: Mesh, ctx: ShapeContext, sources: np.ndarray) -> dict[str, float]:
@@ -96,7 +110,10 @@ def main() -> None:
     parser.add_argument("--nulls", nargs="*", default=["cat0", "michael1", "victoria0"])
     parser.add_argument("--settings", nargs="*", default=["HK1", "HK2", "SP2"])
     parser.add_argument("--points-cache", type=Path, default=None, help="keep the detectors' points here")
+    parser.add_argument("--profile", type=int, default=0, help="print this many costliest functions of each scheme")
     args = parser.parse_args()
+    global PROFILE
+    PROFILE = args.profile
     print(f"{'null':<10} {'setting':<7} {'points':>6} {'distance s':>10} {'before s':>9} {'after s':>8} "
           f"{'ratio':>7} {'key ratio':>9} {'runs':>5} {'run vertices':>12} differ")
     total = {"distance": 0.0, "before": 0.0, "after": 0.0, "differ": 0}

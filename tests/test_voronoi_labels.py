@@ -157,3 +157,16 @@ def test_labels_equal_brute_force_on_pieces_of_tosca_cat0(cat0, centre, count):
     got = labels(piece, sources, length_scale=unit)
     np.testing.assert_array_equal(got, brute_force(piece, sources, unit))
     assert np.unique(got[got >= 0]).size == sources.size
+
+
+def test_near_pairs_in_blocks_equal_ball_queries():
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(6)
+    points, reach = rng.uniform(size=(400, 3)), rng.uniform(0, 0.4, 400)
+    tree = cKDTree(rng.uniform(size=(60, 3)))
+    expected = {(i, j) for i in range(400) for j in tree.query_ball_point(points[i], reach[i])}
+    for block in (7, 4_000_000):
+        row, col, dist = vk._near_pairs(tree, points, reach, block_elements=block)
+        assert set(zip(row.tolist(), col.tolist())) == expected and len(row) == len(expected)
+        np.testing.assert_allclose(dist, np.linalg.norm(points[row] - tree.data[col], axis=1))
