@@ -69,12 +69,9 @@ def test_compiled_exponential_matches_the_library(support):
     squarings = compiled.halvings(limit)
     assert limit / 2**squarings <= compiled.EXP_RANGE < 2 * limit / 2**squarings or squarings == 0
     y = np.r_[np.linspace(0, limit, 20001), np.random.default_rng(5).uniform(0, limit, 20000)]
-    ones = np.ones_like(y)
     w = np.empty_like(y)
-    sums = compiled._weights(y, 2 * ones, 3 * ones, ones, y.size, 1.0, squarings, w)
-    exact = np.exp(-y)
-    np.testing.assert_allclose(w, exact, rtol=2e-15 * 2**squarings, atol=0)
-    np.testing.assert_allclose(sums, [2 * exact.sum(), 3 * exact.sum(), exact.sum(), exact.sum()], rtol=1e-13)
+    compiled.weights(y, y.size, 1.0, squarings, w)
+    np.testing.assert_allclose(w, np.exp(-y), rtol=2e-15 * 2**squarings, atol=0)
 
 
 def test_radius_table_is_a_lower_bound_of_the_innermost_radius():
@@ -90,6 +87,79 @@ def test_radius_table_is_a_lower_bound_of_the_innermost_radius():
     inner = np.searchsorted(squared, d2, side="left")  # the smallest radius with d2 <= radius^2
     assert np.all(start <= inner)
     assert np.mean(inner - start) < 0.1  # the table saves the search, not only bounds it
+
+
+def _ordered_sums_reference(points, radii, scales, squarings, weights):
+    """The documented order of the compiled Gaussian sums, in plain Python floats: for point ``p``
+    and radius ``r`` (from zero) its earlier neighbours ``q < p`` in turn, then ``p`` itself, then
+    the sum (from zero) of its later neighbours sorted by their innermost radius, then by ``q``."""
+    n, size = points.shape[0], radii.size
+    squared = radii * radii
+    diff = points[None, :, :] - points[:, None, :]
+    d2 = diff[:, :, 0] * diff[:, :, 0] + diff[:, :, 1] * diff[:, :, 1] + diff[:, :, 2] * diff[:, :, 2]
+    inner = np.searchsorted(squared, d2, side="left")  # the smallest radius with d2 <= radius^2
+    w = np.zeros((size, n, n))
+    for r in range(size):  # the compiled exponential, run as Python (IEEE float64, no fusion)
+        flat = np.ascontiguousarray(d2.ravel())
+        out = np.empty_like(flat)
+        weights(flat, flat.size, -scales[r], squarings, out)
+        w[r] = out.reshape(n, n)
+    homogeneous = np.column_stack([points, np.ones(n)]).tolist()
+    sums = np.zeros((size, n, 4))
+    for p in range(n):
+        later = sorted((int(inner[p, q]), q) for q in range(p + 1, n) if inner[p, q] < size)
+        for r in range(size):
+            for c in range(4):
+                acc = 0.0
+                for q in range(p):
+                    if inner[q, p] <= r:
+                        acc += float(w[r, q, p]) * homogeneous[q][c]
+                acc += homogeneous[p][c]
+                terms = [float(w[r, p, q]) * homogeneous[q][c] for k, q in later if k <= r]
+                if terms:
+                    tail = 0.0
+                    for term in terms:
+                        tail += term
+                    acc += tail
+                sums[r, p, c] = acc
+    return sums
+
+
+def test_compiled_sums_follow_the_documented_order_bit_for_bit():
+    """The compiled Gaussian sums are those of a fixed summation order that depends on the grid
+    order alone (no reassociation, no fused multiply-add): bit for bit equal to that order summed
+    in Python floats. This is what keeps the salient points of mirror-symmetric shapes, whose ties
+    round-off decides, the same on every machine."""
+    compiled = pytest.importorskip("shrecbench.plugins.salient.compiled")
+    rng = np.random.default_rng(11)
+    points = rng.normal(size=(90, 3))
+    radii = np.array([0.5, 0.9, 1.4])
+    sigmas = radii / 2.5
+    scales = -0.5 / sigmas**2
+    squarings = compiled.halvings(float(np.max(-scales * radii**2)))
+    _, ordered, cells, dims, start, reach = kernels._grid(compiled, points, float(radii[-1]))
+    got = compiled.gaussian_sums(ordered, cells, dims, start, reach, radii, scales, squarings)
+    expected = _ordered_sums_reference(ordered, radii, scales, squarings, compiled.weights.py_func)
+    assert np.count_nonzero(expected[:, :, 3] > 1) > 100  # most balls hold other points
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_compiled_inhibition_counts_match_dense_distances():
+    """Both counts, per map and radius (ascending, two of them equal), against a dense distance
+    matrix, with many tied values (a tie dominates neither point)."""
+    compiled = pytest.importorskip("shrecbench.plugins.salient.compiled")
+    rng = np.random.default_rng(12)
+    points = rng.uniform(size=(400, 3))
+    radii = np.array([0.05, 0.11, 0.11, 0.2])
+    _, ordered, cells, dims, start, reach = kernels._grid(compiled, points, float(radii[-1]))
+    maps = np.ascontiguousarray(rng.integers(0, 5, size=(radii.size, 400)).astype(float))
+    below, total = compiled.inhibition_counts(ordered, cells, dims, start, reach, radii, maps)
+    d2 = cdist(ordered, ordered, "sqeuclidean")
+    for r, radius in enumerate(radii):
+        inside = (d2 <= radius**2) & ~np.eye(400, dtype=bool)
+        np.testing.assert_array_equal(total[r], inside.sum(axis=1))
+        np.testing.assert_array_equal(below[r], (inside & (maps[r][None, :] < maps[r][:, None])).sum(axis=1))
+    assert total[-1].mean() > 5  # balls of several points
 
 
 @pytest.mark.parametrize("support", [1.0, 6.0])

@@ -5,6 +5,10 @@ Imported only by :mod:`.kernels` when numba is importable (so ``import shrecbenc
 imports numba); compiled on first use and cached on disk (``cache=True``). The vertices are
 bucketed in a uniform grid (:func:`grid_order`) and renumbered cell by cell, so that each
 vertex's later neighbours (:func:`_later_neighbours`) lie in a few contiguous runs.
+
+Every floating-point sum runs in an order fixed by the grid order alone (no fast-math flags, no
+reassociation), so the results are the same on any machine: on mirror-symmetric shapes a change of
+round-off can flip a tie between mirror vertices and move a detected point.
 """
 
 from __future__ import annotations
@@ -68,18 +72,17 @@ def radius_lut(squared: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _later_neighbours(
+def _later_candidates(
     p: int, points: np.ndarray, cells: np.ndarray, dims: np.ndarray, start: np.ndarray, reach: int,
-    squared: np.ndarray, lut: np.ndarray, found: np.ndarray, found_d2: np.ndarray, found_inner: np.ndarray,
+    radius2: float, found: np.ndarray, found_d2: np.ndarray,
 ) -> int:
-    """The points ``q > p`` (grid order) within the largest of the ascending squared radii
-    ``squared``: written to ``found``, with their squared distances in ``found_d2`` and the index
-    of the smallest radius that holds them in ``found_inner`` (found from ``lut``,
-    :func:`radius_lut` of ``squared``); returns how many. The cells within ``reach`` cells of
-    ``p``'s cover its ball (cell edge at least ``radius / reach``); along z they are one
-    contiguous run of positions per (x, y) column."""
-    radius2 = squared[squared.size - 1]
-    to_bin = LUT_BINS / radius2
+    """The points ``q > p`` (grid order) within squared distance ``radius2`` of ``p``, in the
+    order of the grid, written to ``found`` with their squared distances in ``found_d2``; returns
+    how many. The cells within ``reach`` cells of ``p``'s cover its ball (cell edge at least
+    ``radius / reach``); along z they are one contiguous run of positions per (x, y) column.
+
+    Branch-free: every candidate is written at the next free place and the count advances only
+    for those inside (a data-dependent branch here mispredicts on every ball boundary)."""
     ci, cj, ck = cells[p, 0], cells[p, 1], cells[p, 2]
     own = (ci * dims[1] + cj) * dims[2] + ck
     x, y, z = points[p, 0], points[p, 1], points[p, 2]
@@ -94,12 +97,35 @@ def _later_neighbours(
             for q in range(lo, start[last]):
                 dx, dy, dz = points[q, 0] - x, points[q, 1] - y, points[q, 2] - z
                 d2 = dx * dx + dy * dy + dz * dz
-                if d2 <= radius2:
-                    inner = lut[min(int(d2 * to_bin), LUT_BINS + 1)]
-                    while squared[inner] < d2:
-                        inner += 1
-                    found[count], found_d2[count], found_inner[count] = q, d2, inner
-                    count += 1
+                found[count] = q
+                found_d2[count] = d2
+                count += d2 <= radius2
+    return count
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _innermost(d2: float, squared: np.ndarray, lut: np.ndarray, to_bin: float) -> int:
+    """The index of the smallest of the ascending squared radii ``squared`` that holds ``d2``
+    (at most the largest): from ``lut`` (:func:`radius_lut`, ``to_bin = LUT_BINS / squared[-1]``)
+    and a step or none up."""
+    inner = lut[min(int(d2 * to_bin), LUT_BINS + 1)]
+    while squared[inner] < d2:
+        inner += 1
+    return inner
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _later_neighbours(
+    p: int, points: np.ndarray, cells: np.ndarray, dims: np.ndarray, start: np.ndarray, reach: int,
+    squared: np.ndarray, lut: np.ndarray, found: np.ndarray, found_d2: np.ndarray, found_inner: np.ndarray,
+) -> int:
+    """:func:`_later_candidates` within the largest of the ascending squared radii ``squared``,
+    with the index of the smallest radius that holds each in ``found_inner`` (:func:`_innermost`)."""
+    radius2 = squared[squared.size - 1]
+    to_bin = LUT_BINS / radius2
+    count = _later_candidates(p, points, cells, dims, start, reach, radius2, found, found_d2)
+    for t in range(count):
+        found_inner[t] = _innermost(found_d2[t], squared, lut, to_bin)
     return count
 
 
@@ -117,16 +143,12 @@ def halvings(limit: float) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _weights(
-    d2: np.ndarray, qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, m: int, factor: float, squarings: int,
-    w: np.ndarray,
-) -> tuple[float, float, float, float]:
-    """``w[t] = exp(-factor d2[t])`` for ``t < m`` and the sums of ``w [qx, qy, qz, 1]``.
+def weights(d2: np.ndarray, m: int, factor: float, squarings: int, w: np.ndarray) -> None:
+    """``w[t] = exp(-factor d2[t])`` for ``t < m``.
 
-    The weights come from plain arithmetic in loops without branches or calls, so that they
-    vectorize (the library's ``exp`` does not); no fast-math flags, so every operation is the
-    IEEE one and the result the same on any machine; the sums run in order.
-    ``factor d2 / 2^squarings`` must lie in ``[0, EXP_RANGE]``."""
+    Plain arithmetic in loops without branches or calls, so that they vectorize (the library's
+    ``exp`` does not); no fast-math flags, so every operation is the IEEE one and the result the
+    same on any machine. ``factor d2 / 2^squarings`` must lie in ``[0, EXP_RANGE]``."""
     scale = factor * 0.5**squarings
     for t in range(m):
         f = d2[t] * scale
@@ -151,14 +173,6 @@ def _weights(
     for _ in range(squarings):
         for t in range(m):
             w[t] *= w[t]
-    sx = sy = sz = sw = 0.0
-    for t in range(m):
-        wt = w[t]
-        sx += wt * qx[t]
-        sy += wt * qy[t]
-        sz += wt * qz[t]
-        sw += wt
-    return sx, sy, sz, sw
 
 
 @numba.njit(cache=True, nogil=True)
@@ -166,61 +180,70 @@ def gaussian_sums(
     points: np.ndarray, cells: np.ndarray, dims: np.ndarray, start: np.ndarray, reach: int,
     radii: np.ndarray, scales: np.ndarray, squarings: int,
 ) -> np.ndarray:
-    """``(n, S, 4)``: for each point (grid order) and radius ``radii[r]`` (ascending), the sums of
+    """``(S, n, 4)``: for each radius ``radii[r]`` (ascending) and point (grid order), the sums of
     ``w [x, y, z, 1]`` over the points within the radius, ``w = exp(scales[r] |x' - x|^2)``
     (itself included, with weight 1). Each pair's weight is computed once and added to both ends.
     ``squarings``: :func:`halvings` of the largest ``-scales[r] radii[r]^2``.
 
-    A point's later neighbours are sorted by the smallest radius that holds them, so that the
-    pairs of radius ``r`` are a prefix of the list; the weights of a radius are then one
-    vectorized loop (:func:`_weights`); the additions to the neighbours' sums then go pair by pair
-    (each neighbour's sums are contiguous)."""
+    The sums of point ``p`` are, in this order: one term from each earlier neighbour (in grid
+    order), ``p`` itself, and the sum (from zero) over its later neighbours sorted (stably, a
+    counting sort) by the smallest radius that holds them, so that the pairs of radius ``r`` are a
+    prefix of the list. For each radius, one vectorized loop computes the prefix's weights
+    (:func:`weights`), and one loop adds them up and adds each to its neighbour's sums: radius-major,
+    so that the neighbours' sums of a radius (32 bytes each, neighbours mostly adjacent in grid
+    order) stay in cache."""
     n, size = points.shape[0], radii.size
     squared = radii * radii
+    radius2 = squared[size - 1]
+    to_bin = LUT_BINS / radius2
     lut = radius_lut(squared)
-    out = np.zeros((n, size, 4))
+    out = np.zeros((size, n, 4))
     found, found_d2, found_inner = _buffers(n)
-    sq, sin, sd2, sx, sy, sz = (np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n),
-                                np.empty(n), np.empty(n))
-    w = np.empty((size, n))
+    sq, sd2, sx, sy, sz = np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    w = np.empty(n)
     ends = np.empty(size + 1, np.int64)
     for p in range(n):
         x, y, z = points[p, 0], points[p, 1], points[p, 2]
         for r in range(size):
-            out[p, r, 0] += x
-            out[p, r, 1] += y
-            out[p, r, 2] += z
-            out[p, r, 3] += 1.0
-        count = _later_neighbours(p, points, cells, dims, start, reach, squared, lut, found, found_d2,
-                                  found_inner)
-        # Counting sort by the innermost radius: ends[r + 1] = how many lie within radius r.
+            out[r, p, 0] += x
+            out[r, p, 1] += y
+            out[r, p, 2] += z
+            out[r, p, 3] += 1.0
+        count = _later_candidates(p, points, cells, dims, start, reach, radius2, found, found_d2)
+        # Counting sort by the innermost radius: ends[r] = how many lie within radius r.
         ends[:] = 0
         for t in range(count):
-            ends[found_inner[t] + 1] += 1
+            inner = _innermost(found_d2[t], squared, lut, to_bin)
+            found_inner[t] = inner
+            ends[inner + 1] += 1
         for r in range(size):
             ends[r + 1] += ends[r]
         for t in range(count):
             k = ends[found_inner[t]]
             ends[found_inner[t]] += 1
             q = found[t]
-            sq[k], sin[k], sd2[k] = q, found_inner[t], found_d2[t]
+            sq[k], sd2[k] = q, found_d2[t]
             sx[k], sy[k], sz[k] = points[q, 0], points[q, 1], points[q, 2]
         for r in range(size):
             m = ends[r]
-            if m > 0:
-                wx, wy, wz, ww = _weights(sd2, sx, sy, sz, m, -scales[r], squarings, w[r])
-                out[p, r, 0] += wx
-                out[p, r, 1] += wy
-                out[p, r, 2] += wz
-                out[p, r, 3] += ww
-        for t in range(count):
-            q = sq[t]
-            for r in range(sin[t], size):
-                wt = w[r, t]
-                out[q, r, 0] += wt * x
-                out[q, r, 1] += wt * y
-                out[q, r, 2] += wt * z
-                out[q, r, 3] += wt
+            if m == 0:
+                continue
+            weights(sd2, m, -scales[r], squarings, w)
+            s0 = s1 = s2 = s3 = 0.0
+            for t in range(m):
+                q, wt = sq[t], w[t]
+                s0 += wt * sx[t]
+                s1 += wt * sy[t]
+                s2 += wt * sz[t]
+                s3 += wt
+                out[r, q, 0] += wt * x
+                out[r, q, 1] += wt * y
+                out[r, q, 2] += wt * z
+                out[r, q, 3] += wt
+            out[r, p, 0] += s0
+            out[r, p, 1] += s1
+            out[r, p, 2] += s2
+            out[r, p, 3] += s3
     return out
 
 
@@ -231,24 +254,33 @@ def inhibition_counts(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(below, total)``, both ``(S, n)`` in grid order: for map ``maps[r]`` and radius
     ``radii[r]`` (ascending), how many other points lie within the radius of each point, and
-    how many of those have a smaller value."""
+    how many of those have a smaller value.
+
+    Counts are integers, exact in any order: vertex-major (each vertex's values and counts
+    contiguous), the comparisons branch-free, and the totals from a histogram of the innermost
+    radius of each pair, cumulated over the radii at the end."""
     n, size = points.shape[0], radii.size
     squared = radii * radii
     lut = radius_lut(squared)
-    below = np.zeros((size, n))
-    total = np.zeros((size, n))
+    values = np.ascontiguousarray(maps.T)
+    below = np.zeros((n, size), np.int64)
+    innermost = np.zeros((n, size), np.int64)  # pairs whose smallest holding radius is r
     found, found_d2, found_inner = _buffers(n)
     for p in range(n):
         count = _later_neighbours(p, points, cells, dims, start, reach, squared, lut, found, found_d2,
                                   found_inner)
         for t in range(count):
-            q = found[t]
-            for r in range(found_inner[t], size):
-                total[r, p] += 1.0
-                total[r, q] += 1.0
-                vp, vq = maps[r, p], maps[r, q]
-                if vq < vp:
-                    below[r, p] += 1.0
-                elif vp < vq:
-                    below[r, q] += 1.0
-    return below, total
+            q, inner = found[t], found_inner[t]
+            innermost[p, inner] += 1
+            innermost[q, inner] += 1
+            for r in range(inner, size):
+                vp, vq = values[p, r], values[q, r]
+                below[p, r] += vq < vp
+                below[q, r] += vp < vq
+    total = np.empty((size, n))
+    for p in range(n):
+        running = 0
+        for r in range(size):
+            running += innermost[p, r]
+            total[r, p] = running
+    return below.T.astype(np.float64), total

@@ -92,7 +92,7 @@ def gaussian_filter_positions(
         squarings = compiled.halvings(float(np.max(-scales * radii**2)))
         sums = compiled.gaussian_sums(points, cells, dims, start, reach, radii, scales, squarings)
         result = np.empty((sigmas.size, n, 3))
-        result[np.ix_(order, vertex_order)] = (sums[:, :, :3] / sums[:, :, 3:]).transpose(1, 0, 2)
+        result[np.ix_(order, vertex_order)] = sums[:, :, :3] / sums[:, :, 3:]
         return result
     tree = cKDTree(vertices) if tree is None else tree
     n_annuli = radii.size
