@@ -19,29 +19,42 @@ shape generated here with the registry's transformation and seed 0): the salienc
 with either kernel (fresh shape contexts), and the SP1, SP2 and SP3 points (the same map,
 thresholds 0.3, 0.2, 0.1): their counts, how many are the same vertex, and how many of the
 others have no point of the other set within one edge; also the largest change of the scale maps
-relative to their largest magnitude.
+relative to their largest magnitude. ``--baseline previous`` (the default) compares with the
+kernels before issue 20's fourth round (:mod:`salient_previous`: branchy neighbour search,
+point-major sums, radius-major inhibition counts), ``library-exp`` with :func:`library_exp_sums`.
+
+Against the previous kernels, on each of ``--unit-shapes``: CPU seconds of the Gaussian sums, of
+the inhibition counts (on the shape's own normalized maps) and of one whole SP1 unit (a fresh
+shape context: normals, adjacency, filters, normalization, inhibition, suppression), previous and
+current alternately ``--repeat`` times; the medians, their ratio, and whether the sums and counts
+are bit for bit the same.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import cProfile
 import os
+import pstats
 import time
 from collections.abc import Iterator
 
 import numba
 import numpy as np
 import scipy.sparse as sp
+from salient_previous import previous_gaussian_sums, previous_inhibition_counts
 
 from shrecbench.core import Mesh, ShapeContext, default_registry, read_mesh
 from shrecbench.plugins.salient import compiled, kernels
 from shrecbench.plugins.salient.detector import PRESETS, SalientPointDetector
+from shrecbench.plugins.salient.keys import _sigmas
 from shrecbench.testing import tosca_dir
 
 SHAPES = ("cat0,cat1,michael1,michael2,michael11,michael12,victoria0,victoria1,victoria2,victoria4,"
           "cat0.noise.5,cat0.sampling.5,cat0.holes.5,cat0.scale.5,michael1.noise.3,michael1.shotnoise.5,"
-          "michael1.microholes.5,victoria0.localscale.5,victoria0.topology.5")
+          "michael1.microholes.5,victoria0.localscale.5,victoria0.topology.5,victoria0.holes.3,michael1.holes.3,"
+          "victoria0.noise.3")
 
 
 @numba.njit(nogil=True, inline="always")
@@ -121,15 +134,29 @@ def search_only(points, cells, dims, start, reach, radii, scales, squarings):  #
     return pairs, terms, total
 
 
+def library_exp_layout(*args):  # type: ignore[no-untyped-def]
+    """:func:`library_exp_sums` in the current kernel's layout ``(S, n, 4)``."""
+    return np.ascontiguousarray(library_exp_sums(*args).transpose(1, 0, 2))
+
+
+BASELINES = {
+    "previous": {"gaussian_sums": previous_gaussian_sums, "inhibition_counts": previous_inhibition_counts},
+    "library-exp": {"gaussian_sums": library_exp_layout},
+}
+"""The kernels each ``--baseline`` puts in place of :mod:`.compiled`'s."""
+
+
 @contextlib.contextmanager
-def reference_kernel() -> Iterator[None]:
-    """:mod:`.kernels` calls :func:`library_exp_sums` instead of the compiled kernel meanwhile."""
-    kept = compiled.gaussian_sums
-    compiled.gaussian_sums = library_exp_sums
+def reference_kernel(baseline: str = "previous") -> Iterator[None]:
+    """:mod:`.kernels` calls the ``baseline`` kernels instead of the compiled ones meanwhile."""
+    kept = {name: getattr(compiled, name) for name in BASELINES[baseline]}
+    for name, kernel in BASELINES[baseline].items():
+        setattr(compiled, name, kernel)
     try:
         yield
     finally:
-        compiled.gaussian_sums = kept
+        for name, kernel in kept.items():
+            setattr(compiled, name, kernel)
 
 
 def load(shape: str) -> Mesh:
@@ -164,7 +191,7 @@ def timing(shape: str, repeat: int) -> None:
             best[name] = min(best[name], time.process_time() - start)
     pairs, terms, _ = sums["search"]
     before = sums["before"][:, :, :3] / sums["before"][:, :, 3:]
-    after = sums["after"][:, :, :3] / sums["after"][:, :, 3:]
+    after = (sums["after"][:, :, :3] / sums["after"][:, :, 3:]).transpose(1, 0, 2)
     points = grid[0][:, None, :]
     print(f"{shape}: {mesh.n_vertices} vertices, {both.size} filters, largest radius {radii[-1]:.3f}, "
           f"{pairs:,} pairs, {terms:,} pair-filter terms")
@@ -184,21 +211,24 @@ def _within_one_edge(points: np.ndarray, others: np.ndarray, ring: sp.csr_matrix
     return int(np.count_nonzero(ring[alone] @ mask))
 
 
-def points(shape: str) -> bool:
+def points(shape: str, baseline: str = "previous") -> bool:
     """Print the comparison; ``True`` when every setting has the same points (count, vertex or one edge)."""
     mesh = load(shape)
     saliency, maps = {}, {}
     for name in ("before", "after"):
         ctx = ShapeContext(mesh)
         detector = SalientPointDetector()
-        with reference_kernel() if name == "before" else contextlib.nullcontext():
+        with reference_kernel(baseline) if name == "before" else contextlib.nullcontext():
             saliency[name] = detector.saliency(ctx)
             maps[name] = ctx.get(detector.key.maps)
     ring = sp.csr_matrix(ctx.adjacency)
     map_change = np.abs(maps["after"] - maps["before"]).max() / np.abs(maps["before"]).max()
     top = np.abs(saliency["before"]).max()
-    print(f"{shape}: {mesh.n_vertices} vertices; scale maps: largest change {map_change:.1e} of their maximum; "
-          f"saliency: largest change {np.abs(saliency['after'] - saliency['before']).max() / top:.1e} of its maximum")
+    identical = "bit for bit the same" if np.array_equal(maps["after"], maps["before"]) else "not bit for bit"
+    same_saliency = "bit for bit the same" if np.array_equal(saliency["after"], saliency["before"]) else "not bit for bit"
+    print(f"{shape}: {mesh.n_vertices} vertices; scale maps: {identical}, largest change {map_change:.1e} of their "
+          f"maximum; saliency: {same_saliency}, largest change "
+          f"{np.abs(saliency['after'] - saliency['before']).max() / top:.1e} of its maximum")
     agree = True
     for setting, preset in PRESETS.items():
         found = {
@@ -214,19 +244,144 @@ def points(shape: str) -> bool:
     return agree
 
 
+def _inhibition_inputs(ctx: ShapeContext, detector: SalientPointDetector) -> tuple:
+    """The compiled inhibition counts' arguments on ``ctx``'s shape: its normalized scale maps in grid order."""
+    key = detector.key
+    maps = np.abs(ctx.get(key.maps))
+    normalized = np.array([kernels.itti_normalize(m, ctx.adjacency) for m in maps])
+    radii = key.inhibition_support * _sigmas(ctx, key.maps.epsilon, key.maps.n_scales)
+    order, *grid = kernels._grid(compiled, np.ascontiguousarray(ctx.mesh.vertices, dtype=np.float64), float(radii[-1]))
+    return (*grid, radii, np.ascontiguousarray(normalized[:, order]))
+
+
+def _sp1_unit(mesh: Mesh) -> np.ndarray:
+    """One SP1 unit: a fresh shape context, the registry's SP1 detector."""
+    return default_registry().create("detector", "SP1").detect(mesh, ShapeContext(mesh))
+
+
+def unit_timing(shape: str, repeat: int) -> None:
+    """Previous against current kernels on ``shape``: medians of ``repeat`` alternating CPU seconds."""
+    mesh = load(shape)
+    ctx = ShapeContext(mesh)
+    detector = SalientPointDetector()
+    epsilon = detector.key.maps.epsilon * ctx.bbox_diagonal
+    sigmas = epsilon * np.arange(1, 7)
+    both = np.unique(np.round(np.concatenate([sigmas, 2.5 * sigmas]) / epsilon, 9)) * epsilon
+    radii, scales = 2.5 * both, -0.5 / both**2
+    squarings = compiled.halvings(float(np.max(-scales * radii**2)))
+    grid = kernels._grid(compiled, np.ascontiguousarray(mesh.vertices, dtype=np.float64), float(radii[-1]))[1:]
+    sums_args = (*grid, radii, scales, squarings)
+    counts_args = _inhibition_inputs(ctx, detector)
+    cases = {
+        "Gaussian sums": (previous_gaussian_sums, compiled.gaussian_sums, sums_args),
+        "inhibition counts": (previous_inhibition_counts, compiled.inhibition_counts, counts_args),
+    }
+    _sp1_unit(mesh)  # compiles or loads every kernel of the unit
+    with reference_kernel("previous"):
+        _sp1_unit(mesh)
+    seconds: dict[tuple[str, str], list[float]] = {}
+    same = {}
+    for _ in range(repeat):
+        for case, (old, new, args) in cases.items():
+            results = []
+            for version, kernel in (("previous", old), ("current", new)):
+                start = time.process_time()
+                results.append(kernel(*args))
+                seconds.setdefault((case, version), []).append(time.process_time() - start)
+            same[case] = all(np.array_equal(a, b) for a, b in zip(np.atleast_1d(results[0]), np.atleast_1d(results[1])))
+        found = []
+        for version in ("previous", "current"):
+            with reference_kernel("previous") if version == "previous" else contextlib.nullcontext():
+                start = time.process_time()
+                found.append(_sp1_unit(mesh))
+                seconds.setdefault(("SP1 unit", version), []).append(time.process_time() - start)
+        same["SP1 unit"] = np.array_equal(found[0], found[1])
+    print(f"{shape}: {mesh.n_vertices} vertices; CPU s, median of {repeat} alternating runs (previous -> current)")
+    for case in (*cases, "SP1 unit"):
+        old, new = (float(np.median(seconds[case, version])) for version in ("previous", "current"))
+        what = "points" if case == "SP1 unit" else "results"
+        print(f"  {case}: {old:.3f} -> {new:.3f} CPU s, ratio {old / new:.2f}x; "
+              f"{what} {'bit for bit the same' if same[case] else 'DIFFERENT'}")
+
+
+PROFILE_PARTS = (
+    ("Gaussian sums (`compiled.gaussian_sums`)", "compiled.py", "gaussian_sums"),
+    ("grid bucketing (`compiled.grid_order`, 2 calls)", "compiled.py", "grid_order"),
+    ("filter wrapper (`gaussian_filter_positions`: sort, divide, permute)", "kernels.py", "gaussian_filter_positions"),
+    ("DoG + projection (`dog_scale_maps`)", "kernels.py", "dog_scale_maps"),
+    ("inhibition counts (`compiled.inhibition_counts`)", "compiled.py", "inhibition_counts"),
+    ("inhibit wrapper (ring neighbours, permute)", "kernels.py", "inhibit"),
+    ("Itti normalization (6 maps)", "kernels.py", "itti_normalize"),
+    ("non-maximum suppression", "kernels.py", "non_maximum_suppression"),
+    ("vertex normals", "context.py", "vertex_normals"),
+)
+"""Rows of :func:`profile`: label, file and function; the compiled kernels and the wrappers count
+their own time (``tottime``: a wrapper's numpy calls are in "everything else"), the others with
+what they call (``cumtime``)."""
+
+
+def _profiled_unit(mesh: Mesh) -> tuple[float, dict]:
+    """CPU seconds of one SP1 unit under cProfile (process-time clock) and its statistics."""
+    profiler = cProfile.Profile(time.process_time)
+    start = time.process_time()
+    profiler.enable()
+    _sp1_unit(mesh)
+    profiler.disable()
+    return time.process_time() - start, pstats.Stats(profiler).stats  # type: ignore[attr-defined]
+
+
+def profile(shapes: list[str]) -> None:
+    """Print, as a markdown table, where one SP1 unit's CPU seconds go on each shape, with the
+    previous kernels and with the current ones (one profiled unit each, after a warm-up)."""
+    columns: dict[str, dict[str, float]] = {}
+    for shape in shapes:
+        mesh = load(shape)
+        for version in ("previous", "current"):
+            with reference_kernel("previous") if version == "previous" else contextlib.nullcontext():
+                _sp1_unit(mesh)  # compiles or loads the kernels
+                total, stats = _profiled_unit(mesh)
+            column = columns.setdefault(f"{shape} {version}", {})
+            for label, filename, function in PROFILE_PARTS:
+                own = label.startswith(("Gaussian sums", "grid", "filter", "DoG", "inhibit"))
+                column[label] = sum(
+                    value[2] if own else value[3] for key, value in stats.items()
+                    if key[0].endswith(FILES.get(filename, (filename,))) and key[2] in (function, BASELINE_NAMES.get(function)))
+            column["everything else"] = total - sum(column.values())
+            column["**SP1 unit**"] = total
+        print(f"profiled {shape}: {mesh.n_vertices} vertices, load average {os.getloadavg()[0]:.1f}", flush=True)
+    print("| part | " + " | ".join(columns) + " |")
+    print("|---|" + "---:|" * len(columns))
+    for label in columns[next(iter(columns))]:
+        print(f"| {label} | " + " | ".join(f"{column[label]:.3f}" for column in columns.values()) + " |")
+
+
+BASELINE_NAMES = {"gaussian_sums": "previous_sums", "inhibition_counts": "previous_inhibition_counts"}
+"""The previous kernels' names in :mod:`salient_previous` (profiled in its file, not compiled.py)."""
+FILES = {"compiled.py": ("compiled.py", "salient_previous.py")}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--time-shapes", default="cat0,michael1", help="comma-separated ('' = none)")
+    parser.add_argument("--time-shapes", default="", help="against library_exp_sums; comma-separated ('' = none)")
+    parser.add_argument("--unit-shapes", default="cat0,michael1,michael1.noise.3,victoria0.holes.3",
+                        help="comma-separated ('' = none)")
+    parser.add_argument("--profile-shapes", default="", help="profile one SP1 unit on each; comma-separated")
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--shapes", default=SHAPES, help="comma-separated ('' = none)")
+    parser.add_argument("--baseline", choices=sorted(BASELINES), default="previous",
+                        help="the kernels the points are compared with")
     args = parser.parse_args()
     if tosca_dir() is None:
         raise SystemExit("the TOSCA data are not here (set SHRECBENCH_TOSCA)")
     print(f"load average {os.getloadavg()}")
     for shape in filter(None, args.time_shapes.split(",")):
         timing(shape, args.repeat)
+    if args.profile_shapes:
+        profile(args.profile_shapes.split(","))
+    for shape in filter(None, args.unit_shapes.split(",")):
+        unit_timing(shape, args.repeat)
     shapes = list(filter(None, args.shapes.split(",")))
-    agreeing = sum(points(shape) for shape in shapes)
+    agreeing = sum(points(shape, args.baseline) for shape in shapes)
     print(f"{agreeing} of {len(shapes)} shapes: SP1-SP3 the same points (count, vertex or within one edge)")
     print(f"load average {os.getloadavg()}")
 

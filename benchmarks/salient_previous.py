@@ -189,5 +189,5 @@ def previous_inhibition_counts(
 
 
 def previous_gaussian_sums(*args):  # type: ignore[no-untyped-def]
-    """:func:`previous_sums` in the current layout ``(S, n, 4)``."""
-    return np.ascontiguousarray(previous_sums(*args).transpose(1, 0, 2))
+    """:func:`previous_sums` in the current layout ``(S, n, 4)`` (a view: no copy to time)."""
+    return previous_sums(*args).transpose(1, 0, 2)
