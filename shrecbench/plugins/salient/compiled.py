@@ -82,7 +82,7 @@ def _later_candidates(
     ``radius / reach``); along z they are one contiguous run of positions per (x, y) column.
 
     Branch-free: every candidate is written at the next free place and the count advances only
-    for those inside (a data-dependent branch here mispredicts on every ball boundary)."""
+    for those inside (in place of a data-dependent branch at every candidate)."""
     ci, cj, ck = cells[p, 0], cells[p, 1], cells[p, 2]
     own = (ci * dims[1] + cj) * dims[2] + ck
     x, y, z = points[p, 0], points[p, 1], points[p, 2]
