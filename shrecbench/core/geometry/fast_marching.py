@@ -33,8 +33,6 @@ validates it against the exact distances.
 
 from __future__ import annotations
 
-import heapq
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -43,30 +41,96 @@ from shrecbench.core.geometry.backends import compiled_module
 from shrecbench.core.geometry.validate import nonmanifold_edges
 
 
-def propagate_from_every_vertex(
+def update_table(
     faces: np.ndarray,
     lengths: np.ndarray,
     n_real: int,
     incident_ptr: np.ndarray,
     incident_face: np.ndarray,
     incident_corner: np.ndarray,
-    max_distance: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One fast-marching propagation from every vertex, stopped at ``max_distance``.
+    """Every update an expansion of a vertex makes, in the order it makes them, with its fixed geometry.
 
     ``faces`` ``(m, 3)`` and ``lengths`` ``(m, 3)`` (``lengths[f, c]`` the length of the edge opposite
     corner ``c``): the first ``n_real`` rows are the triangulation, the rest virtual triangles from
     :func:`split_obtuse_corners`, which only update their corner 0. ``incident_*`` list, for vertex
-    ``v``, the faces and corners at ``incident_ptr[v]:incident_ptr[v + 1]``. Returns ``(source, target,
-    distance)`` of every pair with ``0 < distance <= max_distance``, one direction per propagation.
-    Numba-compatible: the same function runs compiled or as plain Python.
+    ``v``, the faces and corners at ``incident_ptr[v]:incident_ptr[v + 1]``. Expanding ``v`` updates,
+    for each incident slot (face ``f``, corner ``i``), corner ``k`` from the edge ``(v, j)`` and then
+    ``j`` from ``(v, k)``. Returns ``(ptr (n + 1,), vertices (u, 2), geometry (u, 4))``: the updates of
+    ``v`` are rows ``ptr[v]:ptr[v + 1]``, each ``(k, j)`` and ``(edge, |v j|, kx, ky)``: ``edge = |v k|``
+    (``inf`` on a virtual triangle: no edge update), ``(kx, ky)`` the position of ``k`` with ``v`` at
+    the origin and ``j`` at ``(|v j|, 0)``, ``ky = 0`` where no unfolded update is possible (``j`` is
+    ``v`` or ``k``, ``|v j| = 0``, or a flat triangle). Updates that can change nothing are left out.
+    Numba-compatible.
     """
     n = incident_ptr.shape[0] - 1
+    capacity = 2 * incident_face.shape[0]
+    out_vertices = np.empty((capacity, 2), dtype=np.int64)
+    out_geometry = np.empty((capacity, 4), dtype=np.float64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    size = 0
+    for v in range(n):
+        for slot in range(incident_ptr[v], incident_ptr[v + 1]):
+            f = incident_face[slot]
+            i = incident_corner[slot]
+            for side in range(2):  # update corner k from the edge (v, j), then j from (v, k)
+                corner_j = (i + 1 + side) % 3
+                corner_k = (i + 2 - side) % 3
+                j = faces[f, corner_j]
+                k = faces[f, corner_k]
+                virtual = f >= n_real
+                if k == v or (virtual and corner_k != 0):
+                    continue
+                # the three sides: |v j| is opposite corner k, |v k| opposite j, |j k| opposite i
+                vj = lengths[f, corner_k]
+                vk = lengths[f, corner_j]
+                jk = lengths[f, i]
+                kx = 0.0
+                ky = 0.0
+                if j != v and j != k and vj > 0.0:
+                    # unfold: v at (0, 0), j at (vj, 0), k above the axis
+                    kx = (vk * vk - jk * jk + vj * vj) / (2.0 * vj)
+                    ky2 = vk * vk - kx * kx
+                    if ky2 > 0.0:
+                        ky = np.sqrt(ky2)
+                if virtual and ky == 0.0:
+                    continue  # neither an edge update nor an unfolded one
+                out_vertices[size, 0] = k
+                out_vertices[size, 1] = j
+                out_geometry[size, 0] = np.inf if virtual else vk
+                out_geometry[size, 1] = vj
+                out_geometry[size, 2] = kx
+                out_geometry[size, 3] = ky
+                size += 1
+        ptr[v + 1] = size
+    return ptr, out_vertices[:size], out_geometry[:size]
+
+
+def propagate_from_every_vertex(
+    update_ptr: np.ndarray,
+    update_vertices: np.ndarray,
+    update_geometry: np.ndarray,
+    max_distance: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One fast-marching propagation from every vertex, stopped at ``max_distance``.
+
+    The updates are :func:`update_table`'s. Returns the one-way distances as CSR rows, ``(ptr (n + 1,),
+    target, distance)``: row ``s`` (``ptr[s]:ptr[s + 1]``) holds, targets ascending, every vertex the
+    propagation from ``s`` reached at ``0 < distance <= max_distance`` (one direction per propagation).
+    Only the vertices a propagation touched are reset after it, and its heap is a binary heap on two
+    preallocated arrays ordered by ``(distance, vertex)``: it pops what a ``heapq`` of tuples would.
+    Numba-compatible: the same function runs compiled or as plain Python.
+    """
+    n = update_ptr.shape[0] - 1
     distance = np.full(n, np.inf)
     settled = np.zeros(n, dtype=np.bool_)  # expanded at its current distance
     touched = np.empty(n, dtype=np.int64)
+    reached = np.empty(n, dtype=np.int64)
+    heap_key = np.empty(n, dtype=np.float64)  # the distances of the vertices in the heap
+    heap_vertex = np.empty(n, dtype=np.int64)
+    position = np.full(n, -1, dtype=np.int64)  # where a vertex is in the heap, -1: not in it
     capacity = 16 * n + 16
-    out_source = np.empty(capacity, dtype=np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
     out_target = np.empty(capacity, dtype=np.int64)
     out_distance = np.empty(capacity, dtype=np.float64)
     size = 0
@@ -74,75 +138,151 @@ def propagate_from_every_vertex(
         distance[source] = 0.0
         touched[0] = source
         n_touched = 1
-        heap = [(0.0, source)]
-        while len(heap) > 0:
-            value, v = heapq.heappop(heap)
-            if value > distance[v] or value > max_distance:
-                continue  # stale entry, or beyond the radius: not expanded
+        heap_key[0] = 0.0
+        heap_vertex[0] = source
+        position[source] = 0
+        heap_size = 1
+        while heap_size > 0:
+            value = heap_key[0]
+            v = heap_vertex[0]
+            position[v] = -1
+            # pop the root: sift the last entry down from it
+            heap_size -= 1
+            if heap_size > 0:
+                key = heap_key[heap_size]
+                item = heap_vertex[heap_size]
+                pos = 0
+                while True:
+                    child = 2 * pos + 1
+                    if child >= heap_size:
+                        break
+                    right = child + 1
+                    if right < heap_size and (heap_key[right] < heap_key[child] or (
+                            heap_key[right] == heap_key[child] and heap_vertex[right] < heap_vertex[child])):
+                        child = right
+                    if heap_key[child] < key or (heap_key[child] == key and heap_vertex[child] < item):
+                        heap_key[pos] = heap_key[child]
+                        heap_vertex[pos] = heap_vertex[child]
+                        position[heap_vertex[pos]] = pos
+                        pos = child
+                    else:
+                        break
+                heap_key[pos] = key
+                heap_vertex[pos] = item
+                position[item] = pos
             settled[v] = True
-            for slot in range(incident_ptr[v], incident_ptr[v + 1]):
-                f = incident_face[slot]
-                i = incident_corner[slot]
-                for side in range(2):  # update corner k from the edge (v, j), then j from (v, k)
-                    corner_j = (i + 1 + side) % 3
-                    corner_k = (i + 2 - side) % 3
-                    j = faces[f, corner_j]
-                    k = faces[f, corner_k]
-                    virtual = f >= n_real
-                    if k == v or (virtual and corner_k != 0):
-                        continue
-                    # the three sides: |v j| is opposite corner k, |v k| opposite j, |j k| opposite i
-                    vj = lengths[f, corner_k]
-                    vk = lengths[f, corner_j]
-                    jk = lengths[f, i]
-                    candidate = np.inf if virtual else value + vk  # the edge update (real edges only)
+            for row in range(update_ptr[v], update_ptr[v + 1]):
+                k = update_vertices[row, 0]
+                j = update_vertices[row, 1]
+                candidate = value + update_geometry[row, 0]  # the edge update (inf on a virtual triangle)
+                current = distance[k]
+                ky = update_geometry[row, 3]
+                # j must be settled (expanded at its current distance), as fast marching updates from
+                # accepted vertices only: the unfolded update is not monotone, so a tentative,
+                # too-long tj could give k too short
+                if ky > 0.0 and settled[j]:
+                    vj = update_geometry[row, 1]
+                    kx = update_geometry[row, 2]
                     tj = distance[j]
-                    # j must be settled (expanded at its current distance), as fast marching updates from
-                    # accepted vertices only: the unfolded update is not monotone, so a tentative,
-                    # too-long tj could give k too short
-                    if j != v and j != k and settled[j] and vj > 0.0:
-                        # unfold: v at (0, 0), j at (vj, 0), k above the axis, the source below
-                        kx = (vk * vk - jk * jk + vj * vj) / (2.0 * vj)
-                        ky2 = vk * vk - kx * kx
-                        sx = (value * value - tj * tj + vj * vj) / (2.0 * vj)
-                        sy2 = value * value - sx * sx
-                        if ky2 > 0.0 and sy2 >= 0.0:
-                            ky = np.sqrt(ky2)
-                            sy = -np.sqrt(sy2)
-                            cross = sx + (kx - sx) * (-sy) / (ky - sy)  # where S-K meets the axis
+                    # the source below the axis, T_v from v and T_j from j
+                    sx = (value * value - tj * tj + vj * vj) / (2.0 * vj)
+                    sy2 = value * value - sx * sx
+                    # |S K| = sqrt(dx^2 + dy^2) is at least |dx| and dy, exactly in floating point too
+                    # (sqrt(fl(x * x)) = |x|): where either already reaches min(candidate, current) the
+                    # unfolded update cannot lower distance[k], and its last division and root are skipped
+                    bound = min(candidate, current)
+                    dx = kx - sx
+                    if sy2 >= 0.0 and abs(dx) < bound:
+                        sy = -np.sqrt(sy2)
+                        dy = ky - sy
+                        if dy < bound:
+                            cross = sx + dx * (-sy) / dy  # where S-K meets the axis
                             if 0.0 <= cross <= vj:
-                                through = np.sqrt((kx - sx) * (kx - sx) + (ky - sy) * (ky - sy))
+                                through = np.sqrt(dx * dx + dy * dy)
                                 if through < candidate:
                                     candidate = through
-                    if candidate < distance[k]:
-                        if distance[k] == np.inf:
-                            touched[n_touched] = k
-                            n_touched += 1
-                        distance[k] = candidate
-                        settled[k] = False
-                        if candidate <= max_distance:
-                            heapq.heappush(heap, (candidate, k))
+                if candidate < current:
+                    if distance[k] == np.inf:
+                        touched[n_touched] = k
+                        n_touched += 1
+                    distance[k] = candidate
+                    settled[k] = False
+                    if candidate <= max_distance:  # into the heap, or up in it: sift up
+                        pos = position[k]
+                        if pos < 0:
+                            pos = heap_size
+                            heap_size += 1
+                        while pos > 0:
+                            parent = (pos - 1) // 2
+                            if candidate < heap_key[parent] or (candidate == heap_key[parent] and k < heap_vertex[parent]):
+                                heap_key[pos] = heap_key[parent]
+                                heap_vertex[pos] = heap_vertex[parent]
+                                position[heap_vertex[pos]] = pos
+                                pos = parent
+                            else:
+                                break
+                        heap_key[pos] = candidate
+                        heap_vertex[pos] = k
+                        position[k] = pos
+        n_reached = 0
         for slot in range(n_touched):
             v = touched[slot]
             if v != source and distance[v] <= max_distance:
-                if size == capacity:  # grow the three outputs (no helper: numba compiles this one function)
-                    capacity *= 2
-                    grown_source = np.empty(capacity, dtype=np.int64)
-                    grown_source[:size] = out_source[:size]
-                    out_source = grown_source
-                    grown_target = np.empty(capacity, dtype=np.int64)
-                    grown_target[:size] = out_target[:size]
-                    out_target = grown_target
-                    grown_distance = np.empty(capacity, dtype=np.float64)
-                    grown_distance[:size] = out_distance[:size]
-                    out_distance = grown_distance
-                out_source[size] = source
-                out_target[size] = v
-                out_distance[size] = distance[v]
-                size += 1
+                reached[n_reached] = v
+                n_reached += 1
+        if size + n_reached > capacity:  # grow the outputs
+            while size + n_reached > capacity:
+                capacity *= 2
+            grown_target = np.empty(capacity, dtype=np.int64)
+            grown_target[:size] = out_target[:size]
+            out_target = grown_target
+            grown_distance = np.empty(capacity, dtype=np.float64)
+            grown_distance[:size] = out_distance[:size]
+            out_distance = grown_distance
+        row_targets = np.sort(reached[:n_reached])
+        for slot in range(n_reached):
+            v = row_targets[slot]
+            out_target[size] = v
+            out_distance[size] = distance[v]
+            size += 1
+        ptr[source + 1] = size
+        for slot in range(n_touched):
+            v = touched[slot]
             distance[v] = np.inf
             settled[v] = False
-    return out_source[:size], out_target[:size], out_distance[:size]
+    return ptr, out_target[:size], out_distance[:size]
+
+
+def mutual_distances(ptr: np.ndarray, target: np.ndarray, distance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pairs both propagations reached, at the mean of the two directions, as a symmetric CSR matrix.
+
+    ``(ptr, target, distance)`` are :func:`propagate_from_every_vertex`'s rows (targets ascending).
+    Entry ``(i, j)`` is kept when row ``i`` holds ``j`` and row ``j`` holds ``i``, both at a positive
+    distance, with value ``0.5 * (d_ij + d_ji)`` (the same number at ``(j, i)``). Returns ``(indptr,
+    indices, data)`` in canonical form (columns ascending). Row ``i`` is found in row ``j`` by a
+    cursor that only moves forward (rows are visited in order), so the whole pass is linear.
+    Numba-compatible.
+    """
+    n = ptr.shape[0] - 1
+    cursor = ptr[:-1].copy()
+    out_ptr = np.zeros(n + 1, dtype=np.int64)
+    out_indices = np.empty(target.shape[0], dtype=np.int64)
+    out_data = np.empty(target.shape[0], dtype=np.float64)
+    size = 0
+    for i in range(n):
+        for slot in range(ptr[i], ptr[i + 1]):
+            j = target[slot]
+            c = cursor[j]
+            end = ptr[j + 1]
+            while c < end and target[c] < i:
+                c += 1
+            cursor[j] = c
+            if c < end and target[c] == i and distance[slot] > 0.0 and distance[c] > 0.0:
+                out_indices[size] = j
+                out_data[size] = 0.5 * (distance[slot] + distance[c])
+                size += 1
+        out_ptr[i + 1] = size
+    return out_ptr, out_indices[:size], out_data[:size]
 
 
 MAX_UNFOLDINGS = 10
@@ -284,8 +424,9 @@ def fast_marching_kernels():  # noqa: ANN201 (a module-like namespace)
     """The plain-Python kernels, as the fallback of :mod:`.fast_marching_compiled` (same names)."""
     import types
 
-    return types.SimpleNamespace(split_obtuse_corners=split_obtuse_corners,
-                                 propagate_from_every_vertex=propagate_from_every_vertex)
+    return types.SimpleNamespace(split_obtuse_corners=split_obtuse_corners, update_table=update_table,
+                                 propagate_from_every_vertex=propagate_from_every_vertex,
+                                 mutual_distances=mutual_distances)
 
 
 def local_fast_marching_distances(
@@ -317,9 +458,8 @@ def local_fast_marching_distances(
     split_faces, split_lengths = kernels.split_obtuse_corners(idt_faces, idt_lengths, twin, MAX_UNFOLDINGS)
     all_faces = np.concatenate([idt_faces, split_faces])
     ptr, face, corner = _incidence(all_faces, n, skip_first_corner_from=idt_faces.shape[0])
-    source, target, dist = kernels.propagate_from_every_vertex(
-        all_faces, np.concatenate([idt_lengths, split_lengths]), idt_faces.shape[0], ptr, face, corner,
-        float(max_distance))
-    one_way = sp.csr_matrix((dist, (source, target)), shape=(n, n))
-    both = one_way.multiply(one_way.T > 0)
-    return sp.csr_matrix(0.5 * (both + both.T))
+    table = kernels.update_table(all_faces, np.concatenate([idt_lengths, split_lengths]), idt_faces.shape[0],
+                                 ptr, face, corner)
+    one_way = kernels.propagate_from_every_vertex(*table, float(max_distance))
+    indptr, indices, data = kernels.mutual_distances(*one_way)
+    return sp.csr_matrix((data, indices, indptr), shape=(n, n))

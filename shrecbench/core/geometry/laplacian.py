@@ -127,19 +127,47 @@ def local_geodesic_distances(
     return sp.csr_matrix(0.5 * (both + both.T))
 
 
-def _meshlp_pairs(
+def _meshlp_squared_distances(
     vertices: np.ndarray, faces: np.ndarray, radius: float, distance: str, name: str | None
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(pairs (m, 2) with i < j, squared distances (m,))`` of the vertex pairs within ``radius``."""
+) -> sp.csr_matrix:
+    """``d(i, j)^2`` of the distinct vertex pairs within ``radius``: symmetric, canonical CSR (columns
+    ascending, no diagonal)."""
+    n = vertices.shape[0]
     if distance == "euclidean":
         pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")
         d2 = np.sum((vertices[pairs[:, 0]] - vertices[pairs[:, 1]]) ** 2, axis=1)
-        return pairs, d2
+        rows = np.concatenate([pairs[:, 0], pairs[:, 1]])
+        cols = np.concatenate([pairs[:, 1], pairs[:, 0]])
+        return sp.csr_matrix((np.concatenate([d2, d2]), (rows, cols)), shape=(n, n))
     if distance in ("fast-marching", "exact"):
         local = local_fast_marching_distances if distance == "fast-marching" else local_geodesic_distances
-        upper = sp.triu(local(vertices, faces, radius, name=name), k=1).tocoo()
-        return np.column_stack([upper.row, upper.col]).astype(np.int64), upper.data**2
+        dist = sp.csr_matrix(local(vertices, faces, radius, name=name))
+        dist.sum_duplicates()  # canonical (a no-op on what both return)
+        return sp.csr_matrix((dist.data**2, dist.indices, dist.indptr), shape=(n, n))
     raise ValueError(f"unknown MeshLP distance {distance!r}; known: {', '.join(MESHLP_DISTANCES)}")
+
+
+def _laplacian_from_weights(weights: sp.csr_matrix, scale: float) -> sp.csr_matrix:
+    """``(diag(W 1) - W) * scale`` for a canonical ``W`` without diagonal, assembled in place: the
+    diagonal is slotted into each row of ``W``'s structure; zero entries are dropped. The same numbers,
+    in the same order, as scipy's ``(sp.diags(W.sum(axis=1)) - W) * scale``."""
+    n = weights.shape[0]
+    indptr, indices = weights.indptr, weights.indices
+    degree = np.asarray(weights.sum(axis=1)).ravel()
+    row = np.repeat(np.arange(n), np.diff(indptr))
+    right = indices > row  # right of the diagonal
+    left_count = np.bincount(row[~right], minlength=n)
+    out_indices = np.empty(indices.size + n, dtype=indices.dtype)
+    out_data = np.empty(indices.size + n, dtype=np.float64)
+    where = np.arange(indices.size) + row + right  # each earlier row gained one diagonal entry
+    out_indices[where] = indices
+    out_data[where] = (0.0 - weights.data) * scale
+    diagonal = indptr[:-1] + np.arange(n) + left_count
+    out_indices[diagonal] = np.arange(n)
+    out_data[diagonal] = (degree - 0.0) * scale
+    out = sp.csr_matrix((out_data, out_indices, indptr + np.arange(n + 1)), shape=(n, n))
+    out.eliminate_zeros()
+    return out
 
 
 def meshlp_stiffness(
@@ -165,16 +193,19 @@ def meshlp_stiffness(
     straight line between two body parts that come close (arm and torso at an armpit, two thighs)
     is short where the surface path is long, so the Euclidean kernel couples them and the low
     spectrum follows the pose; the geodesic kernels do not (``docs/methods/heat_kernel.md``).
+
+    ``A K A`` is formed entrywise on ``K``'s structure, ``(a_p K_pq) a_q``, and ``S`` assembled on it
+    directly (the numbers of scipy's ``diags(a) @ K @ diags(a)``, in the same order, without its
+    sparse products).
     """
     n = vertices.shape[0]
     mass = lumped_mass(vertices, faces)
     a = mass.diagonal()
-    pairs, d2 = _meshlp_pairs(vertices, faces, cutoff * np.sqrt(4.0 * t), distance, name)
-    k = np.exp(-d2 / (4.0 * t))
-    rows = np.concatenate([pairs[:, 0], pairs[:, 1]])
-    cols = np.concatenate([pairs[:, 1], pairs[:, 0]])
-    kernel = sp.csr_matrix((np.concatenate([k, k]), (rows, cols)), shape=(n, n))
-    weighted = sp.diags(a) @ kernel @ sp.diags(a)
-    degree = np.asarray(weighted.sum(axis=1)).ravel()
-    stiffness = (sp.diags(degree) - weighted) / (4.0 * np.pi * t * t)
-    return stiffness.tocsr(), mass
+    d2 = _meshlp_squared_distances(vertices, faces, cutoff * np.sqrt(4.0 * t), distance, name)
+    row = np.repeat(np.arange(n), np.diff(d2.indptr))
+    weighted = (a[row] * np.exp(-d2.data / (4.0 * t))) * a[d2.indices]
+    keep = weighted != 0.0  # as a sparse product drops them
+    row_ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(row[keep], minlength=n), out=row_ptr[1:])
+    weights = sp.csr_matrix((weighted[keep], d2.indices[keep], row_ptr), shape=(n, n))
+    return _laplacian_from_weights(weights, 1 / (4.0 * np.pi * t * t)), mass
