@@ -184,9 +184,12 @@ def previous_meshlp_pairs(
 
 
 def previous_meshlp_stiffness(
-    vertices: np.ndarray, faces: np.ndarray, t: float, cutoff: float = MESHLP_CUTOFF
+    vertices: np.ndarray, faces: np.ndarray, t: float, cutoff: float = MESHLP_CUTOFF,
+    distance: str = "fast-marching", name: str | None = None,
 ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """The previous ``laplacian.meshlp_stiffness`` with fast-marching distances, unchanged."""
+    """The previous ``laplacian.meshlp_stiffness`` with fast-marching distances, unchanged (same signature)."""
+    if distance != "fast-marching":
+        raise ValueError(f"the frozen previous operator is the fast-marching one, not {distance!r}")
     n = vertices.shape[0]
     mass = lumped_mass(vertices, faces)
     a = mass.diagonal()

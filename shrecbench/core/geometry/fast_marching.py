@@ -175,7 +175,6 @@ def propagate_from_every_vertex(
                 k = update_vertices[row, 0]
                 j = update_vertices[row, 1]
                 candidate = value + update_geometry[row, 0]  # the edge update (inf on a virtual triangle)
-                current = distance[k]
                 ky = update_geometry[row, 3]
                 # j must be settled (expanded at its current distance), as fast marching updates from
                 # accepted vertices only: the unfolded update is not monotone, so a tentative,
@@ -187,21 +186,14 @@ def propagate_from_every_vertex(
                     # the source below the axis, T_v from v and T_j from j
                     sx = (value * value - tj * tj + vj * vj) / (2.0 * vj)
                     sy2 = value * value - sx * sx
-                    # |S K| = sqrt(dx^2 + dy^2) is at least |dx| and dy, exactly in floating point too
-                    # (sqrt(fl(x * x)) = |x|): where either already reaches min(candidate, current) the
-                    # unfolded update cannot lower distance[k], and its last division and root are skipped
-                    bound = min(candidate, current)
-                    dx = kx - sx
-                    if sy2 >= 0.0 and abs(dx) < bound:
+                    if sy2 >= 0.0:
                         sy = -np.sqrt(sy2)
-                        dy = ky - sy
-                        if dy < bound:
-                            cross = sx + dx * (-sy) / dy  # where S-K meets the axis
-                            if 0.0 <= cross <= vj:
-                                through = np.sqrt(dx * dx + dy * dy)
-                                if through < candidate:
-                                    candidate = through
-                if candidate < current:
+                        cross = sx + (kx - sx) * (-sy) / (ky - sy)  # where S-K meets the axis
+                        if 0.0 <= cross <= vj:
+                            through = np.sqrt((kx - sx) * (kx - sx) + (ky - sy) * (ky - sy))
+                            if through < candidate:
+                                candidate = through
+                if candidate < distance[k]:
                     if distance[k] == np.inf:
                         touched[n_touched] = k
                         n_touched += 1

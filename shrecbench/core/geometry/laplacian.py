@@ -204,8 +204,7 @@ def meshlp_stiffness(
     d2 = _meshlp_squared_distances(vertices, faces, cutoff * np.sqrt(4.0 * t), distance, name)
     row = np.repeat(np.arange(n), np.diff(d2.indptr))
     weighted = (a[row] * np.exp(-d2.data / (4.0 * t))) * a[d2.indices]
-    keep = weighted != 0.0  # as a sparse product drops them
-    row_ptr = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(row[keep], minlength=n), out=row_ptr[1:])
-    weights = sp.csr_matrix((weighted[keep], d2.indices[keep], row_ptr), shape=(n, n))
+    weights = sp.csr_matrix((weighted, d2.indices, d2.indptr), shape=(n, n))
+    if not weighted.all():  # zero mass: drop the zeros, as the sparse product did
+        weights.eliminate_zeros()
     return _laplacian_from_weights(weights, 1 / (4.0 * np.pi * t * t)), mass

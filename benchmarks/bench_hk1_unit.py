@@ -1,0 +1,178 @@
+"""One HK1 unit end to end, the current code against the previous kernels, in the same run (issue 20).
+
+For each shape (a TOSCA file, or ``null.class.strength``: the transformation applied to the null
+shape with seed 20100301, as ``benchmarks/bench_dhk_spectrum.py`` makes it), ``--repeats`` times
+alternating, on a fresh ``ShapeContext`` each time and one BLAS thread: the CPU seconds
+(``time.process_time``) of the registry's HK1 ``detect(mesh, ctx)`` (simplification, MeshLP
+operator, K = 100 eigensolve, 2-ring maxima, projection) with the current code ("new") and with
+the MeshLP operator of ``benchmarks/hk1_previous.py`` ("old": the fast-marching propagation with a
+``heapq`` heap, scipy's sparse symmetrisation and products), and of the MeshLP operator alone
+both ways. Prints the medians, their ratios (old / new), and the equality figures of the last
+repeat: HK1 and HK2 points identical, the largest difference of the MeshLP stiffness relative to
+its largest entry, of the eigenvalues (relative) and of the eigenvectors. Both compiled kernels
+are loaded (numba) on a small mesh before any timing.
+
+    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 python benchmarks/bench_hk1_unit.py [--shapes cat0 michael1 ...] [--repeats 3]
+
+No disk cache is used. ``--profile`` prints, instead, where one new HK1 unit's time goes
+(cProfile, process-time clock) on each shape.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import hk1_previous  # noqa: E402
+from bench_dhk_spectrum import load  # noqa: E402
+
+from shrecbench.core import Eigenpairs, Laplacian, ShapeContext, default_registry  # noqa: E402
+from shrecbench.core.geometry import laplacian  # noqa: E402
+from shrecbench.plugins.heat_kernel.keys import HeatKernelSetup  # noqa: E402
+from shrecbench.testing.shapes import icosphere  # noqa: E402
+
+SHAPES = ("cat0", "michael1", "michael1.noise.3", "victoria0.holes.3")
+CURRENT = laplacian.meshlp_stiffness
+
+PARTS = {
+    "simplification (pymeshlab)": ("simplify.py", "simplify_mesh"),
+    "fast marching: propagations": ("fast_marching.py", "propagate_from_every_vertex"),
+    "fast marching: the rest": ("fast_marching.py", "local_fast_marching_distances"),
+    "MeshLP assembly": ("laplacian.py", "meshlp_stiffness"),
+    "eigensolve: factor": ("spectrum.py", "shifted_factor"),
+    "eigensolve: block solves": ("spectrum.py", "solve"),
+    "eigensolve: the rest": ("spectrum.py", "laplacian_eigenpairs"),
+    "simplified copy: maps, area": ("keys.py", "compute"),
+}
+
+
+def hk1(mesh, old: bool) -> tuple[float, ShapeContext, np.ndarray]:  # type: ignore[no-untyped-def]
+    """CPU seconds of one HK1 unit on a fresh context, its context and points."""
+    laplacian.meshlp_stiffness = hk1_previous.previous_meshlp_stiffness if old else CURRENT
+    try:
+        ctx = ShapeContext(mesh)
+        start = time.process_time()
+        points = default_registry().create("detector", "HK1").detect(mesh, ctx)
+        return time.process_time() - start, ctx, points
+    finally:
+        laplacian.meshlp_stiffness = CURRENT
+
+
+def operator_seconds(vertices: np.ndarray, faces: np.ndarray, old: bool) -> float:
+    t = laplacian.meshlp_time(vertices, faces)
+    build = hk1_previous.previous_meshlp_stiffness if old else CURRENT
+    start = time.process_time()
+    build(vertices, faces, t)
+    return time.process_time() - start
+
+
+def derived(ctx: ShapeContext) -> ShapeContext:
+    """The context of HK1's simplified area-1 copy (already computed on ``ctx``)."""
+    return HeatKernelSetup().shape(ctx).context
+
+
+def equality(old: ShapeContext, new: ShapeContext, mesh) -> dict[str, object]:  # type: ignore[no-untyped-def]
+    hk2 = default_registry().create("detector", "HK2")
+    so, _ = derived(old).get(Laplacian("meshlp"))
+    sn, _ = derived(new).get(Laplacian("meshlp"))
+    eo, en = derived(old).get(Eigenpairs("meshlp", 100)), derived(new).get(Eigenpairs("meshlp", 100))
+    return {
+        "hk2_old": hk2.detect(mesh, old), "hk2_new": hk2.detect(mesh, new),
+        "operator": float(abs(so - sn).max() / abs(so).max()),
+        "eigenvalues": float(np.max(np.abs(eo.values[1:] - en.values[1:]) / np.abs(eo.values[1:]))),
+        "vectors": float(np.abs(eo.vectors - en.vectors).max()),
+    }
+
+
+def compare(name: str, repeats: int) -> dict[str, float]:
+    mesh = load(name)
+    times: dict[str, list[float]] = {"old": [], "new": [], "op_old": [], "op_new": []}
+    for _ in range(repeats):
+        for way in ("old", "new"):
+            seconds, ctx, points = hk1(mesh, way == "old")
+            times[way].append(seconds)
+            if way == "old":
+                old_ctx, old_points = ctx, points
+            else:
+                new_ctx, new_points = ctx, points
+        d = derived(new_ctx).mesh
+        for way in ("old", "new"):
+            times["op_" + way].append(operator_seconds(d.vertices, d.faces, way == "old"))
+    eq = equality(old_ctx, new_ctx, mesh)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    same_hk1 = np.array_equal(old_points, new_points)
+    same_hk2 = np.array_equal(eq["hk2_old"], eq["hk2_new"])
+    print(f"{name:20} {med['old']:7.2f} {med['new']:7.2f} {med['old'] / med['new']:6.2f}x "
+          f"{med['op_old']:7.2f} {med['op_new']:7.2f} {med['op_old'] / med['op_new']:6.2f}x "
+          f"{'equal' if same_hk1 else 'DIFFER'} ({len(new_points)}) {'equal' if same_hk2 else 'DIFFER'} "
+          f"({len(eq['hk2_new'])}) {eq['operator']:9.1e} {eq['eigenvalues']:9.1e} {eq['vectors']:9.1e}", flush=True)
+    return {"ratio": med["old"] / med["new"], "saved": med["old"] - med["new"]}
+
+
+def profile(name: str) -> None:
+    mesh = load(name)
+    ctx = ShapeContext(mesh)
+    profiler = cProfile.Profile(time.process_time)
+    start = time.process_time()
+    profiler.enable()
+    points = default_registry().create("detector", "HK1").detect(mesh, ctx)
+    profiler.disable()
+    total = time.process_time() - start
+    stats = pstats.Stats(profiler).stats
+
+    def cumulative(file: str, function: str) -> float:
+        return sum(row[3] for (path, _, fn), row in stats.items() if fn == function and path.endswith(file))
+
+    parts = {label: cumulative(*where) for label, where in PARTS.items()}
+    parts["fast marching: the rest"] -= parts["fast marching: propagations"]
+    parts["MeshLP assembly"] -= parts["fast marching: the rest"] + parts["fast marching: propagations"]
+    parts["eigensolve: the rest"] -= parts["eigensolve: factor"] + parts["eigensolve: block solves"]
+    parts["simplified copy: maps, area"] -= parts["simplification (pymeshlab)"]
+    parts["other (rings, maxima, HKS, projection, keys)"] = total - sum(parts.values())
+    print(f"\n{name} ({mesh.n_vertices} vertices): HK1 {len(points)} points, {total:.2f} CPU s under cProfile")
+    for label, seconds in parts.items():
+        print(f"  {label:45} {seconds:6.3f}  {100 * seconds / total:5.1f}%")
+
+
+def warm() -> None:
+    """Load (or compile) both ways' numba kernels, and import pymeshlab, igl and CHOLMOD, off the clock."""
+    small = icosphere(3)
+    for old in (False, True):
+        build = hk1_previous.previous_meshlp_stiffness if old else CURRENT
+        build(small.vertices, small.faces, laplacian.meshlp_time(small.vertices, small.faces))
+    mesh = load("cat0")
+    from dataclasses import replace
+
+    replace(default_registry().create("detector", "HK1"), max_vertices=1500).detect(mesh, ShapeContext(mesh))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--shapes", nargs="*", default=list(SHAPES))
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--profile", action="store_true")
+    args = parser.parse_args()
+    warm()
+    if args.profile:
+        for name in args.shapes:
+            profile(name)
+        return
+    print("CPU seconds, medians of", args.repeats, "alternating repeats (old = benchmarks/hk1_previous.py's operator)")
+    print(f"{'shape':20} {'HK1 old':>7} {'new':>7} {'ratio':>7} {'op old':>7} {'new':>7} {'ratio':>7} "
+          f"HK1 points  HK2 points  {'operator':>9} {'eigval':>9} {'vectors':>9}")
+    rows = [compare(name, args.repeats) for name in args.shapes]
+    ratios = [row["ratio"] for row in rows]
+    print(f"HK1 unit speed-up: median {np.median(ratios):.2f}x (range {min(ratios):.2f}-{max(ratios):.2f}), "
+          f"median {np.median([row['saved'] for row in rows]):.2f} CPU s saved a shape")
+
+
+if __name__ == "__main__":
+    main()
