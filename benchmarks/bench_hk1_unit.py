@@ -14,8 +14,9 @@ are loaded (numba) on a small mesh before any timing.
 
     OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 python benchmarks/bench_hk1_unit.py [--shapes cat0 michael1 ...] [--repeats 3]
 
-No disk cache is used. ``--profile`` prints, instead, where one new HK1 unit's time goes
-(cProfile, process-time clock) on each shape.
+No disk cache is used. ``--profile`` prints, instead, where one HK1 unit's time goes (cProfile,
+process-time clock) on each shape, with the current code (or, with ``--profile-previous``, the
+previous operator).
 """
 
 from __future__ import annotations
@@ -43,15 +44,18 @@ SHAPES = ("cat0", "michael1", "michael1.noise.3", "victoria0.holes.3")
 CURRENT = laplacian.meshlp_stiffness
 
 PARTS = {
-    "simplification (pymeshlab)": ("simplify.py", "simplify_mesh"),
-    "fast marching: propagations": ("fast_marching.py", "propagate_from_every_vertex"),
-    "fast marching: the rest": ("fast_marching.py", "local_fast_marching_distances"),
-    "MeshLP assembly": ("laplacian.py", "meshlp_stiffness"),
-    "eigensolve: factor": ("spectrum.py", "shifted_factor"),
-    "eigensolve: block solves": ("spectrum.py", "solve"),
-    "eigensolve: the rest": ("spectrum.py", "laplacian_eigenpairs"),
-    "simplified copy: maps, area": ("keys.py", "compute"),
+    "simplification (pymeshlab)": (("simplify.py", "simplify_mesh"),),
+    "fast marching: propagations": (("fast_marching.py", "propagate_from_every_vertex"),
+                                    ("hk1_previous.py", "propagate_from_every_vertex")),
+    "fast marching: the rest": (("fast_marching.py", "local_fast_marching_distances"),
+                                ("hk1_previous.py", "local_fast_marching_distances")),
+    "MeshLP assembly": (("laplacian.py", "meshlp_stiffness"), ("hk1_previous.py", "previous_meshlp_stiffness")),
+    "eigensolve: factor": (("spectrum.py", "shifted_factor"),),
+    "eigensolve: block solves": (("spectrum.py", "solve"),),
+    "eigensolve: the rest": (("spectrum.py", "laplacian_eigenpairs"),),
+    "simplified copy: maps, area": (("keys.py", "compute"),),
 }
+"""Parts of the profile: the cumulative time of these functions (file, name), nested ones subtracted."""
 
 
 def hk1(mesh, old: bool) -> tuple[float, ShapeContext, np.ndarray]:  # type: ignore[no-untyped-def]
@@ -117,27 +121,34 @@ def compare(name: str, repeats: int) -> dict[str, float]:
     return {"ratio": med["old"] / med["new"], "saved": med["old"] - med["new"]}
 
 
-def profile(name: str) -> None:
+def profile(name: str, old: bool = False) -> None:
+    """Where one HK1 unit's CPU time goes (cProfile, process-time clock), the current code or the previous operator."""
     mesh = load(name)
     ctx = ShapeContext(mesh)
     profiler = cProfile.Profile(time.process_time)
-    start = time.process_time()
-    profiler.enable()
-    points = default_registry().create("detector", "HK1").detect(mesh, ctx)
-    profiler.disable()
-    total = time.process_time() - start
+    laplacian.meshlp_stiffness = hk1_previous.previous_meshlp_stiffness if old else CURRENT
+    try:
+        start = time.process_time()
+        profiler.enable()
+        points = default_registry().create("detector", "HK1").detect(mesh, ctx)
+        profiler.disable()
+        total = time.process_time() - start
+    finally:
+        laplacian.meshlp_stiffness = CURRENT
     stats = pstats.Stats(profiler).stats
 
-    def cumulative(file: str, function: str) -> float:
-        return sum(row[3] for (path, _, fn), row in stats.items() if fn == function and path.endswith(file))
+    def cumulative(where: tuple[tuple[str, str], ...]) -> float:
+        return sum(row[3] for (path, _, fn), row in stats.items()
+                   if any(fn == function and path.endswith(file) for file, function in where))
 
-    parts = {label: cumulative(*where) for label, where in PARTS.items()}
+    parts = {label: cumulative(where) for label, where in PARTS.items()}
     parts["fast marching: the rest"] -= parts["fast marching: propagations"]
     parts["MeshLP assembly"] -= parts["fast marching: the rest"] + parts["fast marching: propagations"]
     parts["eigensolve: the rest"] -= parts["eigensolve: factor"] + parts["eigensolve: block solves"]
     parts["simplified copy: maps, area"] -= parts["simplification (pymeshlab)"]
     parts["other (rings, maxima, HKS, projection, keys)"] = total - sum(parts.values())
-    print(f"\n{name} ({mesh.n_vertices} vertices): HK1 {len(points)} points, {total:.2f} CPU s under cProfile")
+    print(f"\n{name} ({mesh.n_vertices} vertices, {'previous' if old else 'current'} operator): HK1 {len(points)} "
+          f"points, {total:.2f} CPU s under cProfile")
     for label, seconds in parts.items():
         print(f"  {label:45} {seconds:6.3f}  {100 * seconds / total:5.1f}%")
 
@@ -159,11 +170,12 @@ def main() -> None:
     parser.add_argument("--shapes", nargs="*", default=list(SHAPES))
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--profile", action="store_true")
+    parser.add_argument("--profile-previous", action="store_true", help="with --profile: the previous operator")
     args = parser.parse_args()
     warm()
     if args.profile:
         for name in args.shapes:
-            profile(name)
+            profile(name, args.profile_previous)
         return
     print("CPU seconds, medians of", args.repeats, "alternating repeats (old = benchmarks/hk1_previous.py's operator)")
     print(f"{'shape':20} {'HK1 old':>7} {'new':>7} {'ratio':>7} {'op old':>7} {'new':>7} {'ratio':>7} "

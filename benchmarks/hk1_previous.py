@@ -163,12 +163,12 @@ def local_fast_marching_distances(
 
 
 def _compiled_propagate():  # noqa: ANN202
-    """The previous propagation compiled by numba (cached on disk beside this file)."""
+    """The previous propagation compiled by numba (not cached on disk: this file is loaded by path too)."""
     import numba
 
     global _COMPILED
     if _COMPILED is None:
-        _COMPILED = numba.njit(cache=True, nogil=True)(propagate_from_every_vertex)
+        _COMPILED = numba.njit(nogil=True)(propagate_from_every_vertex)
     return _COMPILED
 
 

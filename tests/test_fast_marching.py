@@ -164,3 +164,84 @@ def test_meshlp_on_a_simplified_tosca_shape_stays_within_the_stated_tolerances(c
     counts = {d: registry.create("detector", "HK2", {"meshlp_distance": d}).detect(cat0, ctx).size
               for d in ("exact", "fast-marching")}
     assert counts["exact"] == counts["fast-marching"] > 0
+
+
+def _previous():  # type: ignore[no-untyped-def]
+    """The kernels before the indexed heap and the linear symmetrisation (benchmarks/hk1_previous.py)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "hk1_previous.py"
+    spec = importlib.util.spec_from_file_location("hk1_previous", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _bumpy_grid(n: int = 14, seed: int = 2):  # type: ignore[no-untyped-def]
+    mesh = grid_plane(n, jitter=0.3, seed=seed)
+    v = mesh.vertices + np.column_stack([np.zeros((n * n, 2)), 0.15 * np.sin(4 * mesh.vertices[:, 0]) *
+                                         np.cos(3 * mesh.vertices[:, 1])])
+    return v, mesh.faces
+
+
+@pytest.mark.parametrize("backend", ["numba", "scipy"])
+def test_the_indexed_heap_gives_the_previous_distances_bit_for_bit(backend):
+    # The decrease-key heap pops what the previous heapq of (distance, vertex) tuples popped and
+    # the linear symmetrisation keeps the same pairs at the same means: the same matrix, exactly,
+    # on obtuse-rich meshes (a jittered, curved grid; a lumpy sphere) where label correction acts.
+    from shrecbench.testing.shapes import lumpy_sphere
+
+    previous = _previous()
+    sphere = lumpy_sphere(2, seed=4)
+    for vertices, faces, radius in (_bumpy_grid() + (0.35,), (sphere.vertices, sphere.faces, 0.6)):
+        now = local_fast_marching_distances(vertices, faces, radius, backend=backend)
+        before = previous.local_fast_marching_distances(vertices, faces, radius, backend=backend)
+        before.sort_indices()
+        assert now.nnz == before.nnz > 10 * vertices.shape[0]
+        np.testing.assert_array_equal(now.indptr, before.indptr)
+        np.testing.assert_array_equal(now.indices, before.indices)
+        np.testing.assert_array_equal(now.data, before.data)
+
+
+def test_mutual_distances_keep_the_pairs_both_directions_reached_at_their_mean():
+    # Against scipy's one_way.multiply(one_way.T > 0), then (both + both.T) / 2, on random one-way
+    # rows: some pairs reached one way only, some at distance zero.
+    from shrecbench.core.geometry import fast_marching_compiled
+    from shrecbench.core.geometry.fast_marching import fast_marching_kernels
+
+    rng = np.random.default_rng(7)
+    n = 60
+    dense = rng.uniform(0.1, 1.0, (n, n)) * (rng.uniform(size=(n, n)) < 0.3)
+    dense[rng.uniform(size=(n, n)) < 0.02] = 0.0
+    np.fill_diagonal(dense, 0.0)
+    one_way = sp.csr_matrix(dense)
+    zeros = rng.choice(one_way.nnz, 5, replace=False)
+    one_way.data[zeros] = 0.0  # explicit zeros: reached at distance 0
+    for kernels in (fast_marching_kernels(), fast_marching_compiled):
+        indptr, indices, data = kernels.mutual_distances(one_way.indptr.astype(np.int64),
+                                                         one_way.indices.astype(np.int64), one_way.data)
+        got = sp.csr_matrix((data, indices, indptr), shape=(n, n))
+        both = one_way.multiply(one_way.T > 0)
+        want = sp.csr_matrix(0.5 * (both + both.T))
+        want.sort_indices()
+        assert got.has_sorted_indices and (got != got.T).nnz == 0
+        np.testing.assert_array_equal(got.indptr, want.indptr)
+        np.testing.assert_array_equal(got.indices, want.indices)
+        np.testing.assert_array_equal(got.data, want.data)
+
+
+@pytest.mark.slow
+def test_the_meshlp_operator_of_a_simplified_tosca_shape_is_the_previous_one_bit_for_bit(cat0):
+    from shrecbench.plugins.heat_kernel.keys import HeatKernelSetup
+
+    simplified = HeatKernelSetup().shape(ShapeContext(cat0)).mesh
+    v, f = simplified.vertices, simplified.faces
+    t = laplacian.meshlp_time(v, f)
+    now, mass = laplacian.meshlp_stiffness(v, f, t)
+    before, before_mass = _previous().previous_meshlp_stiffness(v, f, t)
+    before.sort_indices()
+    assert now.nnz == before.nnz > 150 * v.shape[0]
+    np.testing.assert_array_equal(now.indices, before.indices)
+    np.testing.assert_array_equal(now.data, before.data)
+    assert (mass != before_mass).nnz == 0

@@ -154,3 +154,30 @@ def test_edge_counts_of_a_plane_a_fin_and_a_degenerate_face():
     np.testing.assert_array_equal(basic.unique_edges(degenerate), [[0, 1], [0, 2], [1, 2], [2, 3]])
     empty = basic.edge_face_counts(np.zeros((0, 3), dtype=np.int64))
     assert empty[0].shape == (0, 2) and empty[1].shape == (0,)
+
+
+@pytest.mark.parametrize("distance", laplacian.MESHLP_DISTANCES)
+def test_meshlp_assembly_is_scipys_sparse_expression_bit_for_bit(distance):
+    # S = (diag(A K a) - A K A) / (4 pi t^2) assembled entrywise must be the number scipy's sparse
+    # products give, entry for entry, with an unreferenced (zero-mass) vertex whose zeros are dropped.
+    import scipy.sparse as sp
+
+    from shrecbench.testing.shapes import lumpy_sphere
+
+    mesh = lumpy_sphere(2, seed=1)
+    vertices = np.vstack([mesh.vertices, [[0.0, 0.0, 0.0]]])  # the last vertex is in no face
+    faces = mesh.faces
+    t = laplacian.meshlp_time(vertices, faces, 2.0)
+    stiffness, mass = laplacian.meshlp_stiffness(vertices, faces, t, 3.0, distance)
+    a = mass.diagonal()
+    d2 = laplacian._meshlp_squared_distances(vertices, faces, 3.0 * np.sqrt(4.0 * t), distance, None)
+    kernel = sp.csr_matrix((np.exp(-d2.data / (4.0 * t)), d2.indices, d2.indptr), shape=d2.shape)
+    weighted = sp.diags(a) @ kernel @ sp.diags(a)
+    want = (sp.diags(np.asarray(weighted.sum(axis=1)).ravel()) - weighted) / (4.0 * np.pi * t * t)
+    want = sp.csr_matrix(want)
+    want.sort_indices()
+    assert stiffness.has_sorted_indices and stiffness.nnz == want.nnz > 20 * vertices.shape[0]
+    np.testing.assert_array_equal(stiffness.indptr, want.indptr)
+    np.testing.assert_array_equal(stiffness.indices, want.indices)
+    np.testing.assert_array_equal(stiffness.data, want.data)
+    assert stiffness[-1].nnz == 0  # the unreferenced vertex interacts with nothing
