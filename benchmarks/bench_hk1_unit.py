@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import inspect
 import pstats
 import sys
 import time
@@ -37,7 +38,7 @@ from bench_dhk_spectrum import load  # noqa: E402
 
 from shrecbench.core import Eigenpairs, Laplacian, ShapeContext, default_registry  # noqa: E402
 from shrecbench.core.geometry import laplacian  # noqa: E402
-from shrecbench.plugins.heat_kernel.keys import HeatKernelSetup  # noqa: E402
+from shrecbench.plugins.heat_kernel.keys import HeatKernelSetup, SimplifiedShape  # noqa: E402
 from shrecbench.testing.shapes import icosphere  # noqa: E402
 
 SHAPES = ("cat0", "michael1", "michael1.noise.3", "victoria0.holes.3")
@@ -52,10 +53,11 @@ PARTS = {
     "MeshLP assembly": (("laplacian.py", "meshlp_stiffness"), ("hk1_previous.py", "previous_meshlp_stiffness")),
     "eigensolve: factor": (("spectrum.py", "shifted_factor"),),
     "eigensolve: block solves": (("spectrum.py", "solve"),),
+    "eigensolve: eigh of the Lanczos matrix": (("_linalg.py", "eigh"),),
     "eigensolve: the rest": (("spectrum.py", "laplacian_eigenpairs"),),
-    "simplified copy: maps, area": (("keys.py", "compute"),),
+    "simplified copy: maps, area": (("keys.py", "compute", inspect.getsourcelines(SimplifiedShape.compute)[1]),),
 }
-"""Parts of the profile: the cumulative time of these functions (file, name), nested ones subtracted."""
+"""Parts of the profile: the cumulative time of these functions (file, name[, first line]), nested ones subtracted."""
 
 
 def hk1(mesh, old: bool) -> tuple[float, ShapeContext, np.ndarray]:  # type: ignore[no-untyped-def]
@@ -137,14 +139,16 @@ def profile(name: str, old: bool = False) -> None:
         laplacian.meshlp_stiffness = CURRENT
     stats = pstats.Stats(profiler).stats
 
-    def cumulative(where: tuple[tuple[str, str], ...]) -> float:
-        return sum(row[3] for (path, _, fn), row in stats.items()
-                   if any(fn == function and path.endswith(file) for file, function in where))
+    def cumulative(where: tuple[tuple, ...]) -> float:
+        return sum(row[3] for (path, line, fn), row in stats.items()
+                   if any(fn == place[1] and path.endswith(place[0]) and (len(place) == 2 or line == place[2])
+                          for place in where))
 
     parts = {label: cumulative(where) for label, where in PARTS.items()}
     parts["fast marching: the rest"] -= parts["fast marching: propagations"]
     parts["MeshLP assembly"] -= parts["fast marching: the rest"] + parts["fast marching: propagations"]
-    parts["eigensolve: the rest"] -= parts["eigensolve: factor"] + parts["eigensolve: block solves"]
+    parts["eigensolve: the rest"] -= (parts["eigensolve: factor"] + parts["eigensolve: block solves"]
+                                      + parts["eigensolve: eigh of the Lanczos matrix"])
     parts["simplified copy: maps, area"] -= parts["simplification (pymeshlab)"]
     parts["other (rings, maxima, HKS, projection, keys)"] = total - sum(parts.values())
     print(f"\n{name} ({mesh.n_vertices} vertices, {'previous' if old else 'current'} operator): HK1 {len(points)} "

@@ -24,8 +24,10 @@ propagation from each vertex, stopped at the radius, instead of one exact (MMP) 
    expanded is unsettled and expanded again (label correction), so the result is a fixed point of
    the updates.
 
-The propagation loop is :func:`propagate_from_every_vertex`: plain Python over arrays, run as it
-is (the fallback) or compiled by numba (:mod:`.fast_marching_compiled`, through
+The kernels are :func:`update_table` (each vertex's updates and their fixed geometry, once per
+mesh), :func:`propagate_from_every_vertex` (the propagations, with an indexed heap) and
+:func:`mutual_distances` (the pairs both directions reached, as CSR): plain Python over arrays,
+run as they are (the fallback) or compiled by numba (:mod:`.fast_marching_compiled`, through
 :func:`~shrecbench.core.geometry.backends.compiled_module`); both give the same numbers.
 ``docs/methods/heat_kernel.md`` states the update and ``benchmarks/bench_fast_marching.py``
 validates it against the exact distances.
