@@ -16,7 +16,8 @@ are loaded (numba) on a small mesh before any timing.
 
 No disk cache is used. ``--profile`` prints, instead, where one HK1 unit's time goes (cProfile,
 process-time clock) on each shape, with the current code (or, with ``--profile-previous``, the
-previous operator).
+previous operator). ``--check`` only tells whether the operator and its eigenpairs are the previous
+ones bit for bit (no timing; quick, for many shapes).
 """
 
 from __future__ import annotations
@@ -123,6 +124,26 @@ def compare(name: str, repeats: int) -> dict[str, float]:
     return {"ratio": med["old"] / med["new"], "saved": med["old"] - med["new"]}
 
 
+def check(name: str) -> None:
+    """Whether the MeshLP operator and its K = 100 eigenpairs of the shape's simplified copy are the previous ones bit for bit."""
+    from shrecbench.core.geometry import spectrum
+
+    simplified = HeatKernelSetup().shape(ShapeContext(load(name))).mesh
+    v, f = simplified.vertices, simplified.faces
+    t = laplacian.meshlp_time(v, f)
+    old, old_mass = hk1_previous.previous_meshlp_stiffness(v, f, t)
+    new, new_mass = CURRENT(v, f, t)
+    old.sort_indices()
+    same = (old.shape == new.shape and np.array_equal(old.indptr, new.indptr)
+            and np.array_equal(old.indices, new.indices) and np.array_equal(old.data, new.data)
+            and (old_mass != new_mass).nnz == 0)
+    old_values, old_vectors = spectrum.laplacian_eigenpairs(old, old_mass, 100)
+    new_values, new_vectors = spectrum.laplacian_eigenpairs(new, new_mass, 100)
+    print(f"{name:24} operator {'identical' if same else 'DIFFERS'} ({new.nnz} entries), eigenvalues "
+          f"{'identical' if np.array_equal(old_values, new_values) else 'DIFFER'}, eigenvectors "
+          f"{'identical' if np.array_equal(old_vectors, new_vectors) else 'DIFFER'}", flush=True)
+
+
 def profile(name: str, old: bool = False) -> None:
     """Where one HK1 unit's CPU time goes (cProfile, process-time clock), the current code or the previous operator."""
     mesh = load(name)
@@ -175,8 +196,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--profile-previous", action="store_true", help="with --profile: the previous operator")
+    parser.add_argument("--check", action="store_true", help="only: operator and eigenpairs bit for bit, no timing")
     args = parser.parse_args()
     warm()
+    if args.check:
+        for name in args.shapes:
+            check(name)
+        return
     if args.profile:
         for name in args.shapes:
             profile(name, args.profile_previous)
