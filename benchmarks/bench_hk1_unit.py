@@ -18,6 +18,15 @@ No disk cache is used. ``--profile`` prints, instead, where one HK1 unit's time 
 process-time clock) on each shape, with the current code (or, with ``--profile-previous``, the
 previous operator). ``--check`` only tells whether the operator and its eigenpairs are the previous
 ones bit for bit (no timing; quick, for many shapes).
+
+``--versus-eigensolve [REV]`` compares, instead, the eigensolver of git revision ``REV`` (read with
+``git show``, default ``EIGENSOLVE_REV``) with the current one, the operator being the current one:
+the HK1 unit and the K = 100 eigensolve alone, medians of ``--repeats`` alternating; HK1 and HK2 points
+identical or not, the largest eigenvalue (relative) and eigenvector differences, each solver's largest
+residual ``|OP y - theta y| / theta`` (the bound is ``spectrum.TOLERANCE``), and SHK1's and SHK2's
+descriptors' largest difference relative to their largest value.
+
+    OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 python benchmarks/bench_hk1_unit.py --versus-eigensolve [--repeats 3]
 """
 
 from __future__ import annotations
@@ -35,10 +44,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import hk1_previous  # noqa: E402
-from bench_dhk_spectrum import load  # noqa: E402
+from bench_dhk_spectrum import baseline_spectrum, load  # noqa: E402
 
 from shrecbench.core import Eigenpairs, Laplacian, ShapeContext, default_registry  # noqa: E402
-from shrecbench.core.geometry import laplacian  # noqa: E402
+from shrecbench.core.geometry import laplacian, spectrum  # noqa: E402
 from shrecbench.plugins.heat_kernel.keys import HeatKernelSetup, SimplifiedShape  # noqa: E402
 from shrecbench.testing.shapes import icosphere  # noqa: E402
 
@@ -126,7 +135,6 @@ def compare(name: str, repeats: int) -> dict[str, float]:
 
 def check(name: str) -> None:
     """Whether the MeshLP operator and its K = 100 eigenpairs of the shape's simplified copy are the previous ones bit for bit."""
-    from shrecbench.core.geometry import spectrum
 
     simplified = HeatKernelSetup().shape(ShapeContext(load(name))).mesh
     v, f = simplified.vertices, simplified.faces
@@ -178,6 +186,63 @@ def profile(name: str, old: bool = False) -> None:
         print(f"  {label:45} {seconds:6.3f}  {100 * seconds / total:5.1f}%")
 
 
+EIGENSOLVE_REV = "7466b0b8b1d99df6bd8ba289ca7c9727a0ed5b7d"
+"""``--versus-eigensolve``'s default: the solver before convergence tests were skipped and the standard form was built entrywise."""
+
+
+def residual_bound(stiffness, mass, values: np.ndarray, vectors: np.ndarray) -> float:  # type: ignore[no-untyped-def]
+    """The largest ``|OP y - theta y| / theta`` of the nonzero pairs (the solver's test; ``OP`` its shift-inverted standard form)."""
+    sqrt_mass = np.sqrt(mass.diagonal())
+    sigma = spectrum.default_shift(stiffness, mass)
+    factor = spectrum.shifted_factor(spectrum.scaled_shifted(stiffness.tocsr(), 1.0 / sqrt_mass, sigma))
+    y = vectors[:, 1:] * sqrt_mass[:, None]
+    theta = 1.0 / (values[1:] - sigma)
+    return float(np.max(np.linalg.norm(factor.solve(y) - y * theta, axis=0) / theta))
+
+
+def versus_eigensolve(name: str, repeats: int, old_spectrum) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """One HK1 unit and its eigensolve with ``old_spectrum``'s ``laplacian_eigenpairs`` against the current one."""
+    mesh = load(name)
+    current = spectrum.laplacian_eigenpairs
+    times: dict[str, list[float]] = {"old": [], "new": [], "eig_old": [], "eig_new": []}
+    ctxs, points = {}, {}
+    for repeat in range(repeats):
+        for way in ("old", "new") if repeat % 2 == 0 else ("new", "old"):
+            spectrum.laplacian_eigenpairs = old_spectrum.laplacian_eigenpairs if way == "old" else current
+            try:
+                seconds, ctxs[way], points[way] = hk1(mesh, False)
+            finally:
+                spectrum.laplacian_eigenpairs = current
+            times[way].append(seconds)
+        stiffness, mass = derived(ctxs["new"]).get(Laplacian("meshlp"))
+        for way in ("old", "new") if repeat % 2 == 0 else ("new", "old"):
+            solve = old_spectrum.laplacian_eigenpairs if way == "old" else current
+            start = time.process_time()
+            solve(stiffness, mass, 100)
+            times["eig_" + way].append(time.process_time() - start)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    eo, en = (derived(ctxs[way]).get(Eigenpairs("meshlp", 100)) for way in ("old", "new"))
+    registry = default_registry()
+    hk2 = [registry.create("detector", "HK2").detect(mesh, ctxs[way]) for way in ("old", "new")]
+    descriptors = []
+    for setting, found in (("SHK1", points), ("SHK2", {"old": hk2[0], "new": hk2[1]})):
+        d_old, d_new = (registry.create("descriptor", setting).describe(mesh, ctxs[way], found[way]) for way in ("old", "new"))
+        descriptors.append(float(np.abs(d_old - d_new).max() / np.abs(d_old).max()))
+    row = {
+        "ratio": med["old"] / med["new"], "saved": med["old"] - med["new"], "eig_ratio": med["eig_old"] / med["eig_new"],
+        "eigenvalues": float(np.max(np.abs(eo.values[1:] - en.values[1:]) / np.abs(eo.values[1:]))),
+        "vectors": float(np.abs(eo.vectors - en.vectors).max()),
+        "residual_old": residual_bound(stiffness, mass, eo.values, eo.vectors),
+        "residual_new": residual_bound(stiffness, mass, en.values, en.vectors),
+    }
+    same_hk1, same_hk2 = np.array_equal(points["old"], points["new"]), np.array_equal(*hk2)
+    print(f"{name:20} {med['old']:7.2f} {med['new']:7.2f} {row['ratio']:6.2f}x {med['eig_old']:7.2f} {med['eig_new']:7.2f} "
+          f"{row['eig_ratio']:6.2f}x {'equal' if same_hk1 else 'DIFFER'} ({len(points['new'])}) "
+          f"{'equal' if same_hk2 else 'DIFFER'} ({len(hk2[1])}) {row['eigenvalues']:9.1e} {row['vectors']:9.1e} "
+          f"{row['residual_old']:9.1e} {row['residual_new']:9.1e} {descriptors[0]:9.1e} {descriptors[1]:9.1e}", flush=True)
+    return row
+
+
 def warm() -> None:
     """Load (or compile) both ways' numba kernels, and import pymeshlab, igl and CHOLMOD, off the clock."""
     small = icosphere(3)
@@ -197,8 +262,21 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true")
     parser.add_argument("--profile-previous", action="store_true", help="with --profile: the previous operator")
     parser.add_argument("--check", action="store_true", help="only: operator and eigenpairs bit for bit, no timing")
+    parser.add_argument("--versus-eigensolve", nargs="?", const=EIGENSOLVE_REV, metavar="REV",
+                        help=f"the eigensolver at git revision REV (default {EIGENSOLVE_REV}) against the current one")
     args = parser.parse_args()
     warm()
+    if args.versus_eigensolve:
+        print("CPU seconds, medians of", args.repeats, f"alternating repeats (old = the eigensolver at {args.versus_eigensolve})")
+        print(f"{'shape':20} {'HK1 old':>7} {'new':>7} {'ratio':>7} {'eig old':>7} {'new':>7} {'ratio':>7} "
+              f"HK1 points  HK2 points  {'eigval':>9} {'vectors':>9} {'resid old':>9} {'new':>9} {'SHK1':>9} {'SHK2':>9}")
+        old_spectrum = baseline_spectrum(args.versus_eigensolve)
+        rows = [versus_eigensolve(name, args.repeats, old_spectrum) for name in args.shapes]
+        for key, label in (("ratio", "HK1 unit"), ("eig_ratio", "eigensolve")):
+            ratios = [row[key] for row in rows]
+            print(f"{label} speed-up: median {np.median(ratios):.3f}x (range {min(ratios):.3f}-{max(ratios):.3f})")
+        print(f"median {np.median([row['saved'] for row in rows]):.2f} CPU s saved a HK1 unit")
+        return
     if args.check:
         for name in args.shapes:
             check(name)

@@ -93,6 +93,11 @@ _CHOLQR_RCOND = 1e-10
 
 _MAX_RESTARTS = 100
 
+CONVERGE_PER_BLOCK = 2
+"""The block method tests convergence (an ``eigh`` of the projected matrix) only at a step where the pairs still
+unconverged at its last test could all have converged at this many times the block size a step (4-6 at most
+measured, for blocks of 8, on HK1's MeshLP operators: ``docs/performance.md``), so it stops at the same step."""
+
 
 @functools.cache
 def _blas_controller():  # type: ignore[no-untyped-def]
@@ -366,6 +371,34 @@ def laplacian_eigenpairs(
     return values, vectors
 
 
+def scaled_shifted(stiffness: sp.csr_matrix, inv_sqrt: np.ndarray, sigma: float) -> sp.spmatrix:
+    """``(X + X^T) / 2 - sigma I`` for ``X = diag(inv_sqrt) S diag(inv_sqrt)``: the standard form's shifted matrix.
+
+    For a canonical CSR ``S`` with a symmetric pattern, nonzero scaled entries and its whole diagonal stored
+    (MeshLP's and the cotangent operators) the entries are computed on ``S``'s own structure, ``X``'s
+    transpose read from one CSC conversion, and returned as CSC (the same arrays: the result is exactly
+    symmetric); these are, in the same order, the numbers of scipy's sparse expression, which is the
+    fallback for any other ``S``.
+    """
+    m = stiffness.shape[0]
+    if stiffness.has_canonical_format:
+        rows = np.repeat(np.arange(m), np.diff(stiffness.indptr))
+        data = (inv_sqrt[rows] * stiffness.data) * inv_sqrt[stiffness.indices]
+        scaled = sp.csr_matrix((data, stiffness.indices, stiffness.indptr), shape=stiffness.shape)
+        transposed = scaled.tocsc()  # its arrays are X^T's CSR arrays
+        diagonal = np.flatnonzero(stiffness.indices == rows)
+        if (np.array_equal(transposed.indptr, scaled.indptr) and np.array_equal(transposed.indices, scaled.indices)
+                and diagonal.size == m and np.all(data != 0)):
+            total = data + transposed.data
+            if np.all(total != 0):
+                total *= 0.5
+                total[diagonal] -= sigma
+                if np.all(total[diagonal] != 0):
+                    return sp.csc_matrix((total, scaled.indices, scaled.indptr), shape=stiffness.shape)
+    scaled = sp.diags(inv_sqrt) @ stiffness @ sp.diags(inv_sqrt)
+    return (scaled + scaled.T) * 0.5 - sigma * sp.identity(m)
+
+
 def _is_diagonal(mass: sp.csr_matrix) -> bool:
     m = mass.shape[0]
     return mass.nnz == m and bool(np.all(mass.indices == np.arange(m)))
@@ -427,8 +460,7 @@ def _block(
             return None, None
         if diagonal:
             inv_sqrt = 1.0 / np.sqrt(mass.diagonal())
-            scaled = sp.diags(inv_sqrt) @ stiffness @ sp.diags(inv_sqrt)
-            factor = shifted_factor((scaled + scaled.T) * 0.5 - sigma * sp.identity(m), factorization)
+            factor = shifted_factor(scaled_shifted(stiffness, inv_sqrt, sigma), factorization)
             locked = null / inv_sqrt[:, None]
 
             def op(x: np.ndarray) -> np.ndarray:
@@ -457,12 +489,14 @@ def _block(
 
         rng = np.random.default_rng(START_VECTOR_SEED)
         start = time.perf_counter()
+        tests: list = []
         ritz, restarts, basis = block_lanczos(
-            op, inner, locked, wanted, b, max_basis, tol, rng, start_block, op_of_inner=op_of_inner
+            op, inner, locked, wanted, b, max_basis, tol, rng, start_block, op_of_inner=op_of_inner,
+            converge_per_block=CONVERGE_PER_BLOCK * b, trace=tests,
         )
         lanczos = time.perf_counter() - start
         info.update(
-            basis=basis, restarts=restarts, solves=factor.solves, max_basis=max_basis,
+            basis=basis, restarts=restarts, solves=factor.solves, max_basis=max_basis, tests=len(tests),
             factorization=factor.name,
             seconds_factor=round(factor.factor_seconds, 3), seconds_solves=round(factor.solve_seconds, 3),
             seconds_lanczos_rest=round(lanczos - factor.solve_seconds, 3),
@@ -488,6 +522,8 @@ def block_lanczos(
     start: np.ndarray | None = None,
     *,
     op_of_inner: Callable[[np.ndarray], np.ndarray] | None = None,
+    converge_per_block: int = 0,
+    trace: list | None = None,
 ) -> tuple[np.ndarray, int, int]:
     """The ``k`` eigenvectors of largest eigenvalue of a ``B``-self-adjoint ``op``, ``B``-orthonormal.
 
@@ -498,7 +534,11 @@ def block_lanczos(
     Ritz value. ``start`` ``(n, b)`` is the start block (default: ``rng``'s standard normal draws).
     ``op_of_inner``, if given, computes ``op(x)`` from ``B x`` (``(S - sigma M)^-1 M x`` needs only
     ``M x``): the iteration keeps ``B`` times its newest blocks, so each step multiplies by ``B``
-    3 times fewer. Returns ``(vectors (n, k), restarts, basis columns at the end)``.
+    3 times fewer. ``converge_per_block`` (0: test every step) skips the convergence test (an ``eigh``
+    of the projected matrix) at steps where the pairs unconverged at the last test could not all have
+    converged at that many a step; the stopping step is the same whenever the bound holds, and the
+    returned pairs meet the residual bound in any case. ``trace``, a list, receives ``(basis size,
+    unconverged pairs)`` of every test. Returns ``(vectors (n, k), restarts, basis columns at the end)``.
     """
     n, c = locked.shape
     basis = np.empty((n, c + max_basis), order="F")
@@ -508,7 +548,7 @@ def block_lanczos(
     q, _, _, b_new = _orthonormalize(first, inner, basis[:, :c], rng, passes=2)
     basis[:, c:c + b] = q
     b_prev: np.ndarray | None = None  # B times the block before the newest, while the local window is those two
-    cur, local_lo, restarts = b, 0, 0
+    cur, local_lo, restarts, test_at = b, 0, 0, 0
     while True:
         blk = slice(cur - b, cur)
         newest = basis[:, c + cur - b:c + cur]
@@ -540,15 +580,20 @@ def block_lanczos(
         with _one_blas_thread():
             q, r, rank, bq = _orthonormalize(w, inner, basis[:, :c + cur], rng, scale=scale)
         restart = cur + b > max_basis
-        if cur >= k or restart:
+        if restart or (cur >= k and cur >= test_at):
             with _one_blas_thread():
                 theta, y = np.linalg.eigh(t[:cur, :cur])
             theta, y = theta[::-1], y[:, ::-1]
             residual = np.linalg.norm(r @ y[blk, :k], axis=0)
+            missing = int(np.count_nonzero(residual > tol * np.abs(theta[:k])))
+            if trace is not None:
+                trace.append((cur, missing))
             # after a breakdown (an exactly invariant subspace) the zero residuals say nothing about
             # eigenvectors the start block missed: go on with the random directions drawn instead
-            if cur >= k and rank == b and np.all(residual <= tol * np.abs(theta[:k])):
+            if cur >= k and rank == b and missing == 0:
                 return basis[:, c:c + cur] @ y[:, :k], restarts, cur
+            # fewer than ``converge_per_block`` pairs converge a block: no test before they can all have
+            test_at = cur + b * max(1, missing // converge_per_block) if converge_per_block else 0
         if restart:
             if restarts == _MAX_RESTARTS:
                 raise RuntimeError(
@@ -564,7 +609,7 @@ def block_lanczos(
             t[np.arange(keep), np.arange(keep)] = theta[:keep]
             t[keep:keep + b, :keep] = coupling
             t[:keep, keep:keep + b] = coupling.T
-            cur, local_lo = keep + b, 0
+            cur, local_lo, test_at = keep + b, 0, 0
             b_prev, b_new = None, bq
             restarts += 1
             continue
