@@ -464,3 +464,80 @@ def test_warm_start_refuses_a_start_of_the_wrong_shape():
     stiffness, mass = operators(sphere.vertices, sphere.faces, "fem")
     with pytest.raises(ValueError, match="start subspace"):
         spectrum.warm_eigenpairs(stiffness, mass, 5, np.ones(sphere.n_vertices))
+
+
+# -- skipped convergence tests, the entrywise standard form (issue 20) ----------------------------------
+
+
+@pytest.mark.parametrize("kind", ["cotangent", "fem", "meshlp-fast-marching"])
+def test_skipped_convergence_tests_stop_at_the_same_step_with_the_same_pairs(kind, monkeypatch):
+    """Testing convergence only where all pairs could have converged changes neither the stopping step nor one bit."""
+    stiffness, mass = operators(*bumpy_sphere(4, seed=11), kind)  # 2,562 vertices
+    skipping: dict = {}
+    values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, 60, dense_below=0, stats=skipping)
+    monkeypatch.setattr(spectrum, "CONVERGE_PER_BLOCK", 0)
+    every: dict = {}
+    ref_values, ref_vectors = spectrum.laplacian_eigenpairs(stiffness, mass, 60, dense_below=0, stats=every)
+    assert skipping["basis"] == every["basis"] and skipping["solves"] == every["solves"]
+    assert skipping["tests"] < every["tests"]
+    np.testing.assert_array_equal(values, ref_values)
+    np.testing.assert_array_equal(vectors, ref_vectors)
+
+
+def test_meshlp_pairs_equal_scipy_eigsh():
+    """HK1's path (MeshLP, lumped mass, power 1, the dense-rowed factorization, skipped tests) against ARPACK."""
+    stiffness, mass = operators(*bumpy_sphere(4, seed=11), "meshlp-fast-marching")
+    assert spectrum.dense_rowed(stiffness)
+    k = 60
+    ref_values, ref_vectors = eigsh_reference(stiffness, mass, k)
+    stats: dict = {}
+    values, vectors = spectrum.laplacian_eigenpairs(stiffness, mass, k, dense_below=0, stats=stats)
+    assert stats["method"] == "block" and stats["power"] == 1 and stats["restarts"] == 0
+    np.testing.assert_allclose(values, ref_values, rtol=0, atol=1e-11 * ref_values[-1])
+    cosines = np.abs(np.einsum("ij,ij->j", vectors, mass @ ref_vectors))
+    np.testing.assert_allclose(cosines, 1.0, atol=1e-8)
+
+
+def test_pairs_meet_the_bound_when_more_converge_a_step_than_the_rule_assumes():
+    """A gap so wide that every wanted pair converges in the first steps: the test skipped there costs
+    steps, never accuracy (each returned pair within the residual bound)."""
+    n, b, k, tol = 400, 8, 40, 1e-10
+    values = np.concatenate([1.0 + np.linspace(0.0, 1.0, k), 1e-6 * np.linspace(1.0, 2.0, n - k)])
+
+    def op(x):
+        return values[:, None] * x
+
+    trace: list = []
+    ritz, _, _ = spectrum.block_lanczos(op, None, np.zeros((n, 0)), k, b, 200, tol, np.random.default_rng(0),
+                                        converge_per_block=2, trace=trace)
+    theta = np.einsum("ij,ij->j", ritz, op(ritz))
+    residual = np.linalg.norm(op(ritz) - ritz * theta, axis=0)
+    assert np.all(residual <= 1.01 * tol * theta)
+    np.testing.assert_allclose(np.sort(theta), values[:k], rtol=1e-12)
+    assert trace[-1][1] == 0 and len(trace) < (trace[-1][0] - k) // b + 1  # tests were skipped
+
+
+@pytest.mark.parametrize("kind", ["cotangent", "meshlp-fast-marching"])
+def test_scaled_shifted_matrix_is_scipys_expression_bit_for_bit(kind):
+    stiffness, mass = operators(*bumpy_sphere(3), kind)
+    inv_sqrt = 1.0 / np.sqrt(mass.diagonal())
+    sigma = -0.7
+
+    def reference(s):
+        scaled = sp.diags(inv_sqrt) @ s @ sp.diags(inv_sqrt)
+        return sp.csc_matrix((scaled + scaled.T) * 0.5 - sigma * sp.identity(s.shape[0]))
+
+    cases = [stiffness]  # the fast path, then the fallbacks: a nonsymmetric pattern, a missing diagonal entry
+    lopsided = stiffness.tolil()
+    lopsided[0, 5] = 0.25
+    cases.append(lopsided.tocsr())
+    holed = stiffness.tolil()
+    holed[3, 3] = 0.0
+    holed = holed.tocsr()
+    holed.eliminate_zeros()
+    cases.append(holed)
+    for s in cases:
+        got, want = sp.csc_matrix(spectrum.scaled_shifted(sp.csr_matrix(s), inv_sqrt, sigma)), reference(s)
+        got.sort_indices()
+        assert np.array_equal(got.indptr, want.indptr) and np.array_equal(got.indices, want.indices)
+        np.testing.assert_array_equal(got.data, want.data)
