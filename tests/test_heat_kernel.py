@@ -557,3 +557,15 @@ def test_registered_settings():
         assert info.dense and info.defaults()["laplacian"] == kind
     si = registry.create("descriptor", "DHK3")
     assert si.taus.size == 385 and si.time_values[0] == 2.0 and si.time_values[-1] == 2.0**25
+
+
+@pytest.mark.parametrize("n_frequencies", [1, 6, 10, 12])
+def test_si_hks_magnitudes_are_those_of_the_direct_fourier_sum(n_frequencies):
+    """The real transform's magnitudes equal the DFT's definition, also for more than half the frequencies."""
+    rng = np.random.default_rng(3)
+    hks = np.exp(np.cumsum(rng.uniform(-1.0, 0.2, (7, 19)), axis=1))  # positive, 18 differences
+    derivative = np.diff(np.log(hks), axis=1)
+    n = derivative.shape[1]
+    basis = np.exp(-2j * np.pi * np.outer(np.arange(n), np.arange(n_frequencies)) / n)
+    np.testing.assert_allclose(kernels.scale_invariant_hks(hks, n_frequencies), np.abs(derivative @ basis),
+                               rtol=0, atol=1e-13)

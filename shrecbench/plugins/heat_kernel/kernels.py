@@ -106,7 +106,8 @@ def scale_invariant_hks(hks: np.ndarray, n_frequencies: int = 6) -> np.ndarray:
     ``log`` turns the scaling ``h -> beta^-2 h(t / beta^2)`` into an additive constant and a
     shift in ``tau``; the finite difference along ``tau`` removes the constant, the magnitude of
     the discrete Fourier transform the shift. Returns the first ``n_frequencies`` magnitudes
-    (the zero frequency first), ``(n, n_frequencies)``.
+    (the zero frequency first), ``(n, n_frequencies)``; the input is real, so they come from the
+    real transform (``rfft``, a quarter of the complex one's time) unless more than half are asked.
     """
     hks = np.asarray(hks, dtype=np.float64)
     if hks.ndim != 2 or hks.shape[1] < 2:
@@ -116,6 +117,8 @@ def scale_invariant_hks(hks: np.ndarray, n_frequencies: int = 6) -> np.ndarray:
     derivative = np.diff(np.log(hks), axis=1)
     if n_frequencies > derivative.shape[1]:
         raise ValueError(f"{n_frequencies} frequencies asked of {derivative.shape[1]} samples")
+    if n_frequencies <= derivative.shape[1] // 2 + 1:
+        return np.abs(np.fft.rfft(derivative, axis=1)[:, :n_frequencies])
     return np.abs(np.fft.fft(derivative, axis=1)[:, :n_frequencies])
 
 
