@@ -96,7 +96,7 @@ _MAX_RESTARTS = 100
 CONVERGE_PER_BLOCK = 2
 """The block method tests convergence (an ``eigh`` of the projected matrix) only at a step where the pairs still
 unconverged at its last test could all have converged at this many times the block size a step (4-6 at most
-measured, for blocks of 8, on HK1's MeshLP operators: ``docs/performance.md``), so it stops at the same step."""
+measured, for blocks of 8, on TOSCA's simplified MeshLP operators: ``docs/performance.md``), so it stops at the same step."""
 
 
 @functools.cache
