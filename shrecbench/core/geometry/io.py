@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import gzip
+import hashlib
 import logging
 import os
 import tempfile
@@ -58,11 +59,19 @@ def is_mesh_file(path: str | os.PathLike[str]) -> bool:
     return True
 
 
-def read_mesh(path: str | os.PathLike[str], name: str | None = None, *, report: bool = True) -> Mesh:
+_PARSED: dict[tuple[bytes, str], tuple[np.ndarray, np.ndarray]] = {}
+_PARSED_SIZE = 4
+
+
+def read_mesh(path: str | os.PathLike[str], name: str | None = None, *, report: bool = True,
+              memo: bool = False) -> Mesh:
     """Read and validate a mesh; ``name`` defaults to the file name without suffixes.
 
     Survivable problems (see :mod:`shrecbench.core.geometry.validate`) are logged as a warning when
-    ``report`` is true.
+    ``report`` is true. With ``memo`` the parsed arrays of the last few files read so are kept in this
+    process, keyed by the SHA-256 of the file's bytes (read every time), so a file read again is not
+    parsed again and a changed file never gets the old arrays; every call returns a new :class:`Mesh`
+    around the same read-only arrays.
     """
     path = Path(path)
     if not path.exists():
@@ -76,11 +85,17 @@ def read_mesh(path: str | os.PathLike[str], name: str | None = None, *, report: 
             raw = gzip.decompress(raw)
     except (OSError, EOFError) as exc:
         raise MeshError(path, f"cannot read file ({exc.__class__.__name__}: {exc})") from None
-    if fmt == ".off":
-        vertices, faces = _parse_off(raw, path)
+    key = (hashlib.sha256(raw).digest(), fmt) if memo else None
+    if key is not None and key in _PARSED:
+        vertices, faces = _PARSED[key]
     else:
-        vertices, faces = _read_with_pymeshlab(raw, fmt, path)
-    vertices, faces = check_arrays(vertices, faces, str(path))
+        vertices, faces = _parse(raw, fmt, path)
+        if key is not None:
+            parsed = Mesh(vertices, faces)  # read-only views of private bytes: nothing can change them
+            vertices, faces = parsed.vertices, parsed.faces
+            while len(_PARSED) >= _PARSED_SIZE:
+                _PARSED.pop(next(iter(_PARSED)))
+            _PARSED[key] = (vertices, faces)
     if report:
         found = inspect_mesh(vertices, faces, str(path))
         if not found.ok:
@@ -88,6 +103,15 @@ def read_mesh(path: str | os.PathLike[str], name: str | None = None, *, report: 
     if name is None:
         name = path.name.split(".")[0]
     return Mesh(vertices, faces, name=name, source=str(path))
+
+
+def _parse(raw: bytes, fmt: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The checked arrays of the (decompressed) file bytes ``raw`` of format ``fmt``."""
+    if fmt == ".off":
+        vertices, faces = _parse_off(raw, path)
+    else:
+        vertices, faces = _read_with_pymeshlab(raw, fmt, path)
+    return check_arrays(vertices, faces, str(path))
 
 
 def _parse_off(raw: bytes, path: Path) -> tuple[np.ndarray, np.ndarray]:

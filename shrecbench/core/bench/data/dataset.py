@@ -147,7 +147,7 @@ class Dataset:
             raise DatasetError(f"{self.root}: no null shape {null!r}; have {', '.join(self.nulls)}")
         entry = self.nulls[null]
         path = self.null_path(null)
-        mesh, problem = _verified_read(path, null, entry.hash)
+        mesh, problem = _verified_read(path, null, entry.hash, memo=True)  # read by every job of its shapes
         if mesh is not None:
             return mesh
         source = f" from {entry.source}" if entry.source else ""
@@ -369,10 +369,11 @@ def _npz_bytes(**arrays: np.ndarray) -> bytes:
     return buffer.getvalue()
 
 
-def _verified_read(path: Path, name: str, expected_hash: str | None) -> tuple[Mesh | None, str]:
-    """``(mesh, "")`` when ``path`` reads and matches ``expected_hash`` (if any), else ``(None, problem)``."""
+def _verified_read(path: Path, name: str, expected_hash: str | None, memo: bool = False) -> tuple[Mesh | None, str]:
+    """``(mesh, "")`` when ``path`` reads and matches ``expected_hash`` (if any), else ``(None, problem)``;
+    ``memo``: see :func:`~shrecbench.core.geometry.io.read_mesh`."""
     try:
-        mesh = read_mesh(path, name=name, report=False)
+        mesh = read_mesh(path, name=name, report=False, memo=memo)
     except MeshError as exc:
         return None, exc.problem
     if not expected_hash or mesh.content_hash == expected_hash:

@@ -20,7 +20,7 @@ from shrecbench.core.plugin.validate import check_descriptors, check_points
 from shrecbench.core.bench.run.specs import MethodSpec, MetricSpec
 from shrecbench.core.bench.run.jobs import NullJob, RunConfig, ShapeJob
 from shrecbench.core.bench.run.identity import applies, null_key, pair_facts, unit_record
-from shrecbench.core.bench.workers.registry import build_registry
+from shrecbench.core.bench.workers.registry import run_registry
 
 if TYPE_CHECKING:
     from shrecbench.core.geometry.context import ShapeContext
@@ -147,7 +147,7 @@ def run_null_job(job: NullJob) -> dict[str, Any]:
 
     config = job.config
     with limited_threads(config.threads):
-        registry = build_registry(config.plugins)
+        registry = run_registry(config.plugins, config.store)
         store = config.open_store()
         dataset = Dataset.open(config.dataset, registry)
         null_hash = dataset.nulls[job.null].hash
@@ -199,7 +199,7 @@ def run_shape_job(job: ShapeJob) -> list[dict[str, Any]]:
     config = job.config
     records: list[dict[str, Any]] = []
     with limited_threads(config.threads):
-        registry = build_registry(config.plugins)
+        registry = run_registry(config.plugins, config.store)
         store = config.open_store()
         dataset = Dataset.open(config.dataset, registry)
         entry = next((s for s in dataset.shapes if s.id == job.shape), None)
