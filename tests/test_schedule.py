@@ -105,10 +105,11 @@ def test_the_run_estimate_counts_units_and_scales_the_measured_costs() -> None:
 
     costs = _costs_file()
     methods = (MethodSpec.of("detector", "HK1"), MethodSpec.of("detector", "H1"))
-    sizes = {f"s{i}": ("a" if i < 20 else "b", COSTS_VERTICES) for i in range(40)}  # TOSCA-sized shapes
-    plan = _plan(sizes, {"a": COSTS_VERTICES, "b": COSTS_VERTICES}, methods)
+    big = 2 * COSTS_VERTICES  # twice a TOSCA shape's size: twice its cost
+    sizes = {f"s{i}": ("a" if i < 20 else "b", big) for i in range(40)}
+    plan = _plan(sizes, {"a": big, "b": big}, methods)
     plan.units = [None] * 86  # 40 shapes x 2 settings to compute, 6 units already done
-    seconds = 42 * (costs["HK1"] + costs["H1"]) / 2  # 40 shape jobs and 2 null jobs, on 2 workers
+    seconds = 2 * 42 * (costs["HK1"] + costs["H1"]) / 2  # 40 shape jobs and 2 null jobs, on 2 workers
     assert 90 < seconds < 3000  # the minutes branch
     line = run_estimate(plan, workers=2)
     assert line.startswith("86 units (shape x setting), 6 already done, 80 to compute: ")
