@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
-import tempfile
 
 import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
 
+from shrecbench.testing.browser import find_chromium, screenshot
 from shrecbench.cli import main
 from shrecbench.core import Correspondence, Mesh
 from shrecbench.core.bench.data.dataset import DatasetWriter
@@ -146,10 +143,6 @@ def test_report_writes_markdown_html_and_figures(results):
     assert "<h2>Costs</h2>" in page and "wall seconds" in page
 
 
-def find_chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-
-
 @pytest.mark.slow
 @pytest.mark.skipif(find_chromium() is None, reason="no Chromium to open the report in")
 def test_the_html_report_renders_in_headless_chromium(results):
@@ -158,15 +151,7 @@ def test_the_html_report_renders_in_headless_chromium(results):
     build_report(results, installed=default_vocabulary())
     page = results / "report" / "report.html"
     shot = results / "report" / "screenshot.png"
-    profile = tempfile.mkdtemp(prefix="chromium-")
-    try:
-        subprocess.run(
-            [find_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={profile}", f"--screenshot={shot}", "--window-size=1280,2600", page.as_uri()],
-            check=True, timeout=120, capture_output=True, env={**os.environ, "HOME": profile})
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
+    screenshot(page, shot, 1280, 2600)
     image = imread(shot)[..., :3]
     assert image.shape[:2] == (2600, 1280)
     ink = (image.mean(axis=2) < 0.5).mean()  # dark pixels: text, table rules, shapes

@@ -4,16 +4,13 @@ run has in its header; and the legend is drawn, seen in a headless-Chromium scre
 
 from __future__ import annotations
 
-import os
 import re
-import shutil
-import subprocess
-import tempfile
 
 import numpy as np
 import pandas as pd
 import pytest
 
+from shrecbench.testing.browser import find_chromium, screenshot
 from shrecbench.core.bench.report import content
 from shrecbench.core.bench.report.html import render_html
 from shrecbench.core.bench.run.vocabulary import default_vocabulary
@@ -104,22 +101,6 @@ def test_compare_names_only_the_metrics_a_setting_has():
     with pytest.raises(ParameterError, match=r"has no values of metric 'descriptor-distance'; it has: repeatability$"):
         compare_settings(frame_of({"A": 0.9, "B": 0.5}), "A", "B", metric="descriptor-distance", n_boot=50,
                          vocab=default_vocabulary())
-
-
-def find_chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-
-
-def screenshot(page, shot, width=1280, height=1400):
-    profile = tempfile.mkdtemp(prefix="chromium-")
-    try:
-        subprocess.run(
-            [find_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={profile}", f"--screenshot={shot}", f"--window-size={width},{height}", page.as_uri()],
-            check=True, timeout=120, capture_output=True, env={**os.environ, "HOME": profile})
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
 
 
 @pytest.mark.skipif(find_chromium() is None,

@@ -5,11 +5,8 @@ view drawn by headless Chromium."""
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
-import subprocess
-import tempfile
 
 import numpy as np
 import pandas as pd
@@ -17,6 +14,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 import shrecbench
+from shrecbench.testing.browser import find_chromium, screenshot
 from shrecbench.core import Correspondence, Mesh, Param, hookimpl
 from shrecbench.core.bench.data.dataset import Dataset, DatasetWriter
 from shrecbench.core.bench.report import pointview, view3d
@@ -210,22 +208,6 @@ def test_the_page_embeds_plotly_limits_the_faces_and_has_the_legend(results, tmp
     assert red.sum() > 50 and green.sum() == 0
 
 
-def find_chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
-
-
-def screenshot(page, shot, height: int) -> None:
-    profile = tempfile.mkdtemp(prefix="chromium-")
-    try:
-        subprocess.run(
-            [find_chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             f"--user-data-dir={profile}", f"--screenshot={shot}", f"--window-size=1280,{height}", page.as_uri()],
-            check=True, timeout=180, capture_output=True, env={**os.environ, "HOME": profile})
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
-
-
 def view_box(image: np.ndarray) -> tuple[slice, slice]:
     """The inside of the 3D view's frame (its border colour #0969da) in a screenshot."""
     frame = np.abs(image - np.array([0x09, 0x69, 0xDA]) / 255).max(axis=2) < 0.02
@@ -241,7 +223,7 @@ def test_the_3d_view_is_drawn_in_headless_chromium(results, tmp_path):
 
     paths = build_report(results, tmp_path / "report", n_boot=50, view_shape="isometry:1", installed=default_vocabulary())
     shot = tmp_path / "shot.png"
-    screenshot(paths["html"], shot, 2400)
+    screenshot(paths["html"], shot, 1280, 2400, timeout=180)
     image = imread(shot)[..., :3]
     rows, columns = view_box(image)
     inside = image[rows, columns]
